@@ -116,7 +116,7 @@ def time_engine(packing: dict, xmu: float, steps: int, warmup: int, arch: str, t
         "ms_per_step": 1e3 * elapsed / steps, "compile_and_setup_s": t_compile,
         "particle_steps_per_s": n * steps / elapsed,
         "simulated_s_per_hour": 3600.0 / (elapsed / steps) * cfg.run.dt,
-        "schedule": "serial" if sim._serial else "parallel", "backend": sim.device["backend"],
+        "schedule": f"{sim.workers} workers" if sim.workers else "per-step kernels", "backend": sim.device["backend"],
         "bytes_per_particle": field_bytes(sim) / n, "rebuilds": sim.nlist.rebuilds,
         "contacts_per_particle": sim.coordination_number(), "state": state, "cfg": cfg,
     }

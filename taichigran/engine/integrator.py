@@ -5,6 +5,9 @@ drift       x += dt v
 Besides LAMMPS, the drift advances what the rotational observables need, with the half-step
 omega (the midpoint rule): int omega dt, int |omega| dt and the orientation quaternion
 q <- exp(omega dt / 2) q (exact rotation by |omega| dt about omega).
+
+Updates are written ``a[i] = a[i] + b``: Taichi compiles ``a[i] += b`` on a field to an atomic
+add unless i is the index of the enclosing parallel loop, which it is not in the CPU workers.
 """
 
 import taichi as ti
@@ -15,17 +18,17 @@ vec4 = ti.types.vector(4, ti.f64)
 
 @ti.func
 def kick_factors(state: ti.template(), i, half_dt):
-    """dt/2 / m_i and (dt/2 / 0.4) / (r_i^2 m_i), as nve/sphere computes them each step."""
+    """(dt/2 / m_i, (dt/2 / 0.4) / (r_i^2 m_i)): nve/sphere's dtfm and dtirotate."""
     r = state.radius[i]
-    state.kick_velocity[i] = half_dt / state.mass[i]
-    state.kick_spin[i] = (half_dt / INERTIA_FACTOR) / (r * r * state.mass[i])
+    m = state.mass[i]
+    return half_dt / m, (half_dt / INERTIA_FACTOR) / (r * r * m)
 
 
 @ti.func
-def half_kick(state: ti.template(), i):
+def half_kick(state: ti.template(), i, dtfm, dtirotate):
     """v_i += dt/2 F_i/m_i and omega_i += dt/2 tau_i/I_i (LAMMPS' operation order)."""
-    state.velocity[i] += state.kick_velocity[i] * state.force[i]
-    state.angular_velocity[i] += state.kick_spin[i] * state.torque[i]
+    state.velocity[i] = state.velocity[i] + dtfm * state.force[i]
+    state.angular_velocity[i] = state.angular_velocity[i] + dtirotate * state.torque[i]
 
 
 @ti.func
@@ -59,9 +62,9 @@ def quaternion_rotate(q, omega, dt):
 @ti.func
 def drift(state: ti.template(), i, dt):
     """x_i += dt v_i, and the rotation accumulators with the half-step omega_i."""
-    state.position[i] += dt * state.velocity[i]
+    state.position[i] = state.position[i] + dt * state.velocity[i]
     w = state.angular_velocity[i]
-    state.omega_integral[i] += dt * w
     if w[0] != 0.0 or w[1] != 0.0 or w[2] != 0.0:  # frictionless particles never spin
-        state.omega_abs_integral[i] += dt * w.norm()
+        state.omega_integral[i] = state.omega_integral[i] + dt * w
+        state.omega_abs_integral[i] = state.omega_abs_integral[i] + dt * w.norm()
         state.orientation[i] = quaternion_rotate(state.orientation[i], w, dt)

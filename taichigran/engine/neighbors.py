@@ -7,6 +7,10 @@ last build. A rebuild keeps the surviving partners in their slots, with their hi
 appends the new ones in cell order: history survives rebuilds, and every step of the build is
 in a fixed order (serial binning, a per-particle scan), so results never depend on thread
 scheduling. The pair criterion is symmetric bitwise, so i lists j exactly when j lists i.
+
+``sheared[i]`` has bit k set where ``shear[i, k]`` may be nonzero (a clear bit means it is zero;
+slots from 32 on have no bit): the force loop reads histories only there. A rebuild recomputes
+the bits from the histories; code that writes nonzero histories from outside should request one.
 """
 
 import numpy as np
@@ -44,10 +48,13 @@ class NeighborList:
         fb.dense(ti.ij, (self.n, self.capacity)).place(self.partner)
         fb.dense(ti.ij, (self.n, self.capacity)).place(self.shear)
         self.count = ti.field(ti.i32)
+        self.sheared = ti.field(ti.i32)
         self.x_ref = ti.Vector.field(3, ti.f64)
+        fb.dense(ti.i, self.n).place(self.count, self.sheared, self.x_ref)
         self.cell_of = ti.field(ti.i32)
         self.cell_particles = ti.field(ti.i32)
-        fb.dense(ti.i, self.n).place(self.count, self.x_ref, self.cell_of, self.cell_particles)
+        self.touching = ti.field(ti.i32)  # partners in contact at the last rebuild (a work estimate)
+        fb.dense(ti.i, self.n).place(self.cell_of, self.cell_particles, self.touching)
         self.cell_start = ti.field(ti.i32)
         self.cell_fill = ti.field(ti.i32)
         fb.dense(ti.i, self.n_cells + 1).place(self.cell_start, self.cell_fill)
@@ -71,6 +78,7 @@ class NeighborList:
 
     def clear_history(self) -> None:
         self.shear.fill(0.0)
+        self.sheared.fill(0)
         self.count.fill(0)
         self.request_rebuild()
 
@@ -87,6 +95,7 @@ class NeighborList:
         for name in ("partner", "shear", "count", "x_ref", "flags"):
             dtype = np.int32 if name in ("partner", "count", "flags") else np.float64
             getattr(self, name).from_numpy(np.ascontiguousarray(arrays[name], dtype=dtype))
+        self.sheared.fill(-1)  # every slot may hold a history until the next rebuild
 
     def destroy(self) -> None:
         if self._tree is not None:
@@ -121,7 +130,7 @@ class NeighborList:
         for i in range(self.n):
             c = self.cell_index(self.cell_coords(state.position[i]))
             self.cell_of[i] = c
-            self.cell_fill[c] += 1
+            self.cell_fill[c] = self.cell_fill[c] + 1
         total = 0
         for c in range(self.n_cells):
             self.cell_start[c] = total
@@ -131,7 +140,7 @@ class NeighborList:
         for i in range(self.n):
             c = self.cell_of[i]
             self.cell_particles[self.cell_start[c] + self.cell_fill[c]] = i
-            self.cell_fill[c] += 1
+            self.cell_fill[c] = self.cell_fill[c] + 1
 
     @ti.func
     def within_cutoff(self, state: ti.template(), i, j):
@@ -143,11 +152,15 @@ class NeighborList:
     def rebuild_particle(self, state: ti.template(), i):
         """Rebuild row i: keep surviving partners (and their history), append new ones."""
         kept = 0
+        sheared = 0
         for k in range(self.count[i]):
             j = self.partner[i, k]
             if self.within_cutoff(state, i, j):
+                s = self.shear[i, k]
                 self.partner[i, kept] = j
-                self.shear[i, kept] = self.shear[i, k]
+                self.shear[i, kept] = s
+                if kept < 32 and s.any():
+                    sheared |= 1 << kept
                 kept += 1
         filled = kept
         c0 = self.cell_coords(state.position[i])
@@ -177,4 +190,13 @@ class NeighborList:
                                     else:
                                         self.flags[1] = 1
         self.count[i] = filled
+        self.sheared[i] = sheared
         self.x_ref[i] = state.position[i]
+        touching = 0
+        for k in range(filled):
+            j = self.partner[i, k]
+            d = state.position[i] - state.position[j]
+            rs = state.radius[i] + state.radius[j]
+            if d.dot(d) < rs * rs:
+                touching += 1
+        self.touching[i] = touching

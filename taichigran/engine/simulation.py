@@ -1,19 +1,28 @@
 """Simulation: the state, the operations of one time step, and the Taichi device.
 
 One velocity-Verlet step (LAMMPS ``fix nve/sphere`` with ``gran/hooke/history`` and six
-``wall/gran`` walls) is two kernel launches:
+``wall/gran`` walls) is, per particle:
 
-1. ``_kick_drift``: (final half kick of the previous step,) half kick, drift, rotation
-   accumulators, rebuild check;
-2. ``_forces``: clocks and wall positions at t + dt, the neighbour-list rebuild when requested
-   (binning, per-particle rows), then per particle: pair contacts, gravity, walls.
+1. kick-drift: (final half kick of the previous step,) half kick, drift, rotation accumulators,
+   rebuild check;
+2. forces, at the wall positions of t + dt, after the neighbour-list rebuild when one was
+   requested (binning, per-particle rows): pair contacts, gravity, walls.
 
 ``step(n)`` ends with the final half kick, so between calls the state holds full-step
 velocities; the fused half kicks are still two separate additions, so any split of n steps into
-calls gives bitwise the same trajectory. On the CPU with few particles or one thread the whole
-loop of n steps runs inside one kernel (``_run_serial``) instead: launching a parallel loop
-costs ~0.1 ms on small machines, more than a step of a small system. Both schedules do the same
-arithmetic in the same order and give identical results.
+calls gives bitwise the same trajectory. Two schedules run these operations:
+
+* on the CPU, ``_run_workers``: one kernel launch for all n steps. Its parallel loop has one
+  body per thread ("worker"); each owns a contiguous slice of particles (re-split by work at
+  each neighbour-list rebuild) and the workers meet at spin barriers between the phases (two
+  per step). Launching a parallel Taichi loop costs
+  ~0.1 ms on small machines (waking the thread pool), more than a step of a 20,000-sphere box;
+  this schedule pays it once per call instead of twice per step.
+* on a GPU (and on the CPU while ``force_hooks`` are set): two kernel launches per step,
+  ``_kick_drift`` and ``_forces``.
+
+Both do the same arithmetic in the same order, whatever the number of workers, and give
+identical results.
 
 User code hooks in at ``force_hooks``: callables ``hook(sim)`` (typically launching a Taichi
 kernel on ``sim.state``) run after every force evaluation (each step, and the setup evaluation
@@ -25,6 +34,7 @@ motion is an object with ``@ti.func offset(t)`` / ``velocity(t)`` (see
 
 import ast
 import math
+import warnings
 
 import numpy as np
 import taichi as ti
@@ -41,7 +51,12 @@ from .state import ParticleState
 
 vec3 = ti.types.vector(3, ti.f64)
 
-SERIAL_BELOW = 6000  # particles: below this the CPU runs the step loop in one kernel
+PARTICLES_PER_WORKER = 128  # at least this many particles per CPU worker
+# The CPU backend hands a parallel loop to its threads in chunks of up to 512 iterations: loop
+# bodies this far apart run on different threads.
+WORKER_STRIDE = 4096
+RENDEZVOUS_POLLS = 50_000_000  # ~0.5 s: how long worker 0 waits for the others to start
+MAX_WORKERS = 256
 POOL_SIZE = 6  # closed engines kept for reuse
 
 
@@ -69,6 +84,12 @@ class _Engine:
         self.scalars = ti.field(ti.f64, shape=3)
         self.clock = ti.field(ti.i64, shape=1)
         self.bad = ti.field(ti.i32, shape=2)
+        # workers: [0] arrivals at the rendezvous, [1] its verdict (1 go, 2 not together),
+        # [2] arrivals at barriers
+        self.sync = ti.field(ti.i64, shape=3)
+        # worker w owns particles bounds[w] .. bounds[w + 1] - 1, split for bounds_for[None] workers
+        self.bounds = ti.field(ti.i32, shape=MAX_WORKERS + 1)
+        self.bounds_for = ti.field(ti.i32, shape=())
         self.sums = ti.field(ti.f64, shape=8)
         self.wall_force_sum = ti.Vector.field(3, ti.f64, shape=N_WALLS)
         self.key = None
@@ -88,10 +109,11 @@ class _Engine:
     def reset(self) -> None:
         for f in (self.state.position, self.state.velocity, self.state.angular_velocity, self.state.force,
                   self.state.torque, self.state.omega_integral, self.state.omega_abs_integral,
-                  self.state.wall_shear, self.walls, self.clock, self.bad, self.sums):
+                  self.state.wall_shear, self.state.wall_sheared, self.walls, self.clock, self.bad, self.sums):
             f.fill(0)
         self.nlist.flags.fill(0)
         self.nlist.clear_history()
+        self.bounds_for[None] = 0
 
     def release(self) -> None:
         if self.key is None or self.key[3] is not None:
@@ -105,19 +127,23 @@ class _Engine:
             e.nlist.destroy()
 
     @ti.func
+    def _container(self, steps):
+        """Wall corners lo, hi [m] and the container velocity [m/s] (vec3 each) after `steps`
+        steps on the shaking clock."""
+        w = 0.0
+        wv = 0.0
+        if self.scalars[2] > 0:
+            t = ti.cast(steps, ti.f64) * self.scalars[0]
+            w = self.motion.offset(t)
+            wv = self.motion.velocity(t)
+        return vec3(0.0, 0.0, w), vec3(self.box[0], self.box[1], self.scalars[1] + w), vec3(0.0, 0.0, wv)
+
+    @ti.func
     def _advance_clock(self, advance):
         """Shaking clock and wall positions/velocity at the time of the coming force evaluation."""
         if advance and self.scalars[2] > 0:
             self.clock[0] += 1
-        w = 0.0
-        wv = 0.0
-        if self.scalars[2] > 0:
-            t = ti.cast(self.clock[0], ti.f64) * self.scalars[0]
-            w = self.motion.offset(t)
-            wv = self.motion.velocity(t)
-        self.walls[0] = vec3(0.0, 0.0, w)
-        self.walls[1] = vec3(self.box[0], self.box[1], self.scalars[1] + w)
-        self.walls[2] = vec3(0.0, 0.0, wv)
+        self.walls[0], self.walls[1], self.walls[2] = self._container(self.clock[0])
         self.nlist.flags[3] = self.n if self.nlist.flags[0] else 0
 
     @ti.func
@@ -135,13 +161,19 @@ class _Engine:
     def _finish_rebuild(self):
         if self.nlist.flags[0]:
             self.nlist.flags[0] = 0
-            self.nlist.flags[2] += 1
+            self.nlist.flags[2] = self.nlist.flags[2] + 1
+
+    @ti.func
+    def _final_kick_particle(self, i):
+        dtfm, dtirotate = kick_factors(self.state, i, 0.5 * self.scalars[0])
+        half_kick(self.state, i, dtfm, dtirotate)
 
     @ti.func
     def _kick_drift_particle(self, i, finish_previous):
+        dtfm, dtirotate = kick_factors(self.state, i, 0.5 * self.scalars[0])
         if finish_previous:
-            half_kick(self.state, i)
-        half_kick(self.state, i)
+            half_kick(self.state, i, dtfm, dtirotate)
+        half_kick(self.state, i, dtfm, dtirotate)
         drift(self.state, i, self.scalars[0])
         self.nlist.mark_if_moved(self.state, i)
 
@@ -162,30 +194,116 @@ class _Engine:
         for i in range(self.n):
             self._force_particle(i, update_history, pt, wt)
 
+    @ti.func
+    def _rendezvous(self, w, n_workers):
+        """True for every worker when all n_workers bodies run at once (then they can wait for
+        each other at barriers); False for every worker when they do not, e.g. because the
+        thread pool has fewer threads: then none of them does any work."""
+        if w == 0:
+            polls = 0
+            while ti.atomic_or(self.sync[0], 0) < n_workers - 1 and polls < RENDEZVOUS_POLLS:
+                polls += 1
+            verdict = 2
+            if ti.atomic_or(self.sync[0], 0) == n_workers - 1:
+                verdict = 1
+            ti.atomic_add(self.sync[1], verdict)
+        else:
+            ti.atomic_add(self.sync[0], 1)
+            while ti.atomic_or(self.sync[1], 0) == 0:
+                pass
+        return ti.atomic_or(self.sync[1], 0) == 1
+
+    @ti.func
+    def _barrier(self, passed, n_workers):
+        """Wait until every worker has arrived here; passed: barriers behind this worker."""
+        ti.atomic_add(self.sync[2], 1)
+        target = (passed + 1) * n_workers
+        while ti.atomic_or(self.sync[2], 0) < target:
+            pass
+        return passed + 1
+
+    @ti.func
+    def _split_evenly(self, n_workers):
+        for w in range(n_workers + 1):
+            self.bounds[w] = w * self.n // n_workers
+        self.bounds_for[None] = n_workers
+
+    @ti.func
+    def _split_by_work(self, n_workers):
+        """Slices of about equal work, estimated per particle as 4 + listed partners
+        + 4 x touching ones (the bottom of a bed has more contacts than its top)."""
+        total = ti.cast(0, ti.i64)
+        for i in range(self.n):
+            total += 4 + self.nlist.count[i] + 4 * self.nlist.touching[i]
+        w = 1
+        done = ti.cast(0, ti.i64)
+        self.bounds[0] = 0
+        for i in range(self.n):
+            while w < n_workers and done * n_workers >= w * total:
+                self.bounds[w] = i
+                w += 1
+            done += 4 + self.nlist.count[i] + 4 * self.nlist.touching[i]
+        while w <= n_workers:
+            self.bounds[w] = self.n
+            w += 1
+        self.bounds_for[None] = n_workers
+
+    @ti.func
+    def _worker(self, w, n_workers, n_steps, pt: ti.template(), wt: ti.template()):
+        """n_steps steps of worker w (of n_workers): its slice of particles, bounds[w] ..
+        bounds[w + 1] - 1, re-split by work at each neighbour-list rebuild."""
+        if self._rendezvous(w, n_workers):
+            steps = self.clock[0]
+            passed = ti.cast(0, ti.i64)
+            for s in range(n_steps):
+                begin = ti.atomic_or(self.bounds[w], 0)
+                end = ti.atomic_or(self.bounds[w + 1], 0)
+                for i in range(begin, end):
+                    self._kick_drift_particle(i, s > 0)
+                passed = self._barrier(passed, n_workers)
+                if self.scalars[2] > 0:
+                    steps += 1
+                lo, hi, v_wall = self._container(steps)
+                if ti.atomic_or(self.nlist.flags[0], 0):
+                    if w == 0:
+                        self.nlist.bin_particles(self.state)
+                    passed = self._barrier(passed, n_workers)
+                    for i in range(begin, end):
+                        self.nlist.rebuild_particle(self.state, i)
+                    passed = self._barrier(passed, n_workers)
+                    if w == 0:
+                        self._finish_rebuild()
+                        self._split_by_work(n_workers)
+                    passed = self._barrier(passed, n_workers)
+                    begin = ti.atomic_or(self.bounds[w], 0)
+                    end = ti.atomic_or(self.bounds[w + 1], 0)
+                for i in range(begin, end):
+                    particle_force(self.state, self.nlist, self.prm[None], i, lo, hi, v_wall,
+                                   self.scalars[0], 1, pt, wt)
+                passed = self._barrier(passed, n_workers)
+            begin = ti.atomic_or(self.bounds[w], 0)
+            end = ti.atomic_or(self.bounds[w + 1], 0)
+            for i in range(begin, end):
+                self._final_kick_particle(i)
+            if w == 0:
+                self.clock[0] = steps
+                self.walls[0], self.walls[1], self.walls[2] = self._container(steps)
+
     @ti.kernel
-    def _run_serial(self, n_steps: ti.i32, pt: ti.template(), wt: ti.template()):
-        ti.loop_config(serialize=True)
-        for s in range(n_steps):
-            for i in range(self.n):
-                self._kick_drift_particle(i, s > 0)
-            self._advance_clock(1)
-            if self.nlist.flags[0]:
-                self.nlist.bin_particles(self.state)
-                for i in range(self.n):
-                    self.nlist.rebuild_particle(self.state, i)
-                self._finish_rebuild()
-            for i in range(self.n):
-                self._force_particle(i, 1, pt, wt)
+    def _run_workers(self, n_steps: ti.i32, n_workers: ti.i32, pt: ti.template(), wt: ti.template()):
+        """n_steps steps (and the final half kick) on n_workers CPU threads."""
+        for k in range(3):
+            self.sync[k] = 0
+        if self.bounds_for[None] != n_workers:
+            self._split_evenly(n_workers)
+        for slot in range(n_workers * WORKER_STRIDE):
+            if slot % WORKER_STRIDE == 0:
+                self._worker(slot // WORKER_STRIDE, n_workers, n_steps, pt, wt)
 
     @ti.kernel
     def _final_kick(self):
         for i in range(self.n):
-            half_kick(self.state, i)
-
-    @ti.kernel
-    def _refresh_kick_factors(self):
-        for i in range(self.n):
-            kick_factors(self.state, i, 0.5 * self.scalars[0])
+            self._final_kick_particle(i)
 
     @ti.kernel
     def _find_bad(self):
@@ -261,9 +379,10 @@ class Simulation:
         masses = cfg.particles.density * 4.0 / 3.0 * math.pi * radii**3
         stability.check_time_step(cfg, m_min=float(masses.min()))
         self.device = init_taichi(cfg.run.arch, cfg.run.threads)
-        self._serial = self.device["backend"] in ("x64", "arm64") and (
-            cfg.run.threads == 1 or self.n < SERIAL_BELOW
-        )
+        self.workers = 0  # CPU: threads of the one-launch schedule; 0: per-step kernels (GPU)
+        if self.device["backend"] in ("x64", "arm64"):
+            threads = ti.lang.impl.current_cfg().cpu_max_num_threads
+            self.workers = max(1, min(threads, MAX_WORKERS, self.n // PARTICLES_PER_WORKER))
 
         self.box = np.asarray(cfg.box.size, dtype=np.float64)
         self.lid_height = insertion.insertion_height(cfg, radii)
@@ -289,7 +408,6 @@ class Simulation:
         self.scalars[0] = self.dt
         self.scalars[1] = self.lid_height
         self.scalars[2] = 0.0
-        self._engine._refresh_kick_factors()
 
         self.step_count = 0
         self.shaking_steps = 0
@@ -409,16 +527,22 @@ class Simulation:
             for hook in self.force_hooks:
                 hook(self)
             self._forces_valid = True
-        if self._serial and not self.force_hooks:
-            self._engine._run_serial(n, self._pair_tangential, self._wall_tangential)
+        pt, wt = self._pair_tangential, self._wall_tangential
+        if self.workers and not self.force_hooks:
+            self.workers = min(int(self.workers), MAX_WORKERS)
+            self._engine._run_workers(n, self.workers, pt, wt)
+            if self._engine.sync[1] != 1:
+                warnings.warn(f"taichigran: {self.workers} CPU workers could not run at once; "
+                              "continuing with one", RuntimeWarning, stacklevel=2)
+                self.workers = 1
+                self._engine._run_workers(n, 1, pt, wt)
         else:
-            pt, wt = self._pair_tangential, self._wall_tangential
             for k in range(n):
                 self._engine._kick_drift(1 if k else 0)
                 self._engine._forces(1, 1, pt, wt)
                 for hook in self.force_hooks:
                     hook(self)
-        self._engine._final_kick()
+            self._engine._final_kick()
         self.step_count += n
         if self.shaking:
             self.shaking_steps += n
@@ -445,8 +569,8 @@ class Simulation:
         self.state.velocity.from_numpy(np.ascontiguousarray(velocity, dtype=np.float64))
         self.state.angular_velocity.from_numpy(np.ascontiguousarray(angular_velocity, dtype=np.float64))
         self.state.wall_shear.fill(0.0)
+        self.state.wall_sheared.fill(0)
         self.nlist.clear_history()
-        self._engine._refresh_kick_factors()
         self._forces_valid = False
 
     def set_state(self, position=None, velocity=None, angular_velocity=None, radius=None,
@@ -564,7 +688,7 @@ class Simulation:
         self.state.load({k.split("/", 1)[1]: v for k, v in ck.items()
                          if k.startswith("state/") and k != "state/wall_shear"})
         self.state.wall_shear.from_numpy(np.ascontiguousarray(ck["state/wall_shear"]))
-        self._engine._refresh_kick_factors()
+        self.state.wall_sheared.fill(-1)  # any wall may hold a history until the next force evaluation
         self.nlist.load({k.split("/", 1)[1]: v for k, v in ck.items() if k.startswith("neighbors/")})
         self.step_count = int(ck["step_count"])
         self.shaking_steps = int(ck["shaking_steps"])

@@ -13,6 +13,7 @@ Rows are particle ids 0..N-1. Shapes below: (N,) scalar, (N,3) vector.
 | omega_abs_integral | (N,) | rad | int abs(omega) dt |
 | radius, mass | (N,) | m, kg | r, m |
 | wall_shear | (N,6,3) | m | shear history with each wall |
+| wall_sheared | (N,) | - | bit k set where wall_shear[i, k] may be nonzero (clear: it is zero) |
 """
 
 import numpy as np
@@ -42,13 +43,11 @@ class ParticleState:
         self.radius = ti.field(ti.f64)
         self.mass = ti.field(ti.f64)
         self.omega_abs_integral = ti.field(ti.f64)
-        # half-kick factors dt/2 / m and (dt/2 / 0.4) / (r^2 m), refreshed when dt, r or m change
-        self.kick_velocity = ti.field(ti.f64)
-        self.kick_spin = ti.field(ti.f64)
+        self.wall_sheared = ti.field(ti.i32)
         # what a neighbour's contact reads sits together; own-only data in separate blocks
         fb.dense(ti.i, self.n).place(self.position, self.radius)  # read for every listed pair
         fb.dense(ti.i, self.n).place(self.velocity, self.angular_velocity, self.mass)  # touching pairs
-        fb.dense(ti.i, self.n).place(self.force, self.torque, self.kick_velocity, self.kick_spin)
+        fb.dense(ti.i, self.n).place(self.force, self.torque, self.wall_sheared)
         fb.dense(ti.i, self.n).place(self.orientation, self.omega_integral, self.omega_abs_integral)
         self.wall_shear = ti.Vector.field(3, ti.f64)
         fb.dense(ti.ij, (self.n, N_WALLS)).place(self.wall_shear)

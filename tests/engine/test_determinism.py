@@ -1,6 +1,8 @@
 """Bitwise reproducibility and the contact history across neighbour-list rebuilds."""
 
 import numpy as np
+import pytest
+import taichi as ti
 
 from taichigran import Simulation
 from engine_cases import small_config
@@ -30,12 +32,26 @@ def test_same_seed_same_trajectory_whatever_the_step_split_and_schedule():
     a = trajectory(frictional_pile(), [3000, 3000])
     b = trajectory(frictional_pile(), [1000, 2000, 1, 2999])
     assert np.array_equal(a[-1], b[-1])
-    # the one-kernel (serial) and per-step (parallel) schedules do the same arithmetic
+    # the one-launch schedule, on any number of workers, and the per-step kernels (the GPU's)
+    # do the same arithmetic
+    for workers in (0, 1, 2):
+        sim = frictional_pile()
+        sim.workers = workers
+        c = trajectory(sim, [2500, 3500])
+        assert sim.workers == workers
+        assert np.array_equal(a[-1], c[-1]), workers
+        assert sim.nlist.rebuilds > 1
+
+
+def test_more_workers_than_threads_fall_back_to_one():
+    threads = ti.lang.impl.current_cfg().cpu_max_num_threads
+    ref = trajectory(frictional_pile(), [2000])
     sim = frictional_pile()
-    sim._serial = not sim._serial
-    c = trajectory(sim, [6000])
-    assert np.array_equal(a[-1], c[-1])
-    assert sim.nlist.rebuilds > 1
+    sim.workers = threads + 1  # they cannot all run at once: no work is done, then one worker does it
+    with pytest.warns(RuntimeWarning, match="could not run at once"):
+        c = trajectory(sim, [2000])
+    assert sim.workers == 1
+    assert np.array_equal(ref[-1], c[-1])
 
 
 def test_history_survives_forced_rebuilds():
@@ -75,3 +91,24 @@ def test_history_is_symmetric_and_cleared_when_contacts_open():
             assert np.array_equal(nl["shear"][i, k], -nl["shear"][j, kj])
             if np.linalg.norm(x[i] - x[j]) >= r[i] + r[j]:
                 assert not nl["shear"][i, k].any()
+
+
+def test_workers_split_the_particles_by_work_at_each_rebuild():
+    # a settled pile is denser at the bottom: the lower slice must hold fewer particles
+    sim = frictional_pile(n=600, **{"box.size": [1.2e-3, 1.2e-3, 3e-3], "contact.xmu": 0.0, "wall.xmu": 0.0})
+    sim.set_state(velocity=np.zeros((sim.n, 3)), angular_velocity=np.zeros((sim.n, 3)))
+    sim.workers = 2
+    sim.settle()
+    sim.nlist.request_rebuild()
+    sim.step(1)
+    bounds = sim._engine.bounds.to_numpy()[:3]
+    assert bounds[0] == 0 and bounds[2] == sim.n and 0 < bounds[1] < sim.n
+    nl = sim.nlist.to_numpy()
+    touching = sim.nlist.touching.to_numpy()
+    work = 4 + nl["count"] + 4 * touching
+    lower, upper = work[: bounds[1]].sum(), work[bounds[1]:].sum()
+    assert abs(lower - upper) <= 2 * work.max()
+    z = sim.get_state()["position"][:, 2]
+    assert z[: sim.n // 2].mean() < z[sim.n // 2:].mean()  # insertion numbers them bottom to top
+    assert touching[: sim.n // 2].sum() > touching[sim.n // 2:].sum()
+    assert bounds[1] < sim.n // 2
