@@ -34,6 +34,7 @@ motion is an object with ``@ti.func offset(t)`` / ``velocity(t)`` (see
 
 import ast
 import math
+import os
 import warnings
 
 import numpy as np
@@ -381,7 +382,9 @@ class Simulation:
         self.device = init_taichi(cfg.run.arch, cfg.run.threads)
         self.workers = 0  # CPU: threads of the one-launch schedule; 0: per-step kernels (GPU)
         if self.device["backend"] in ("x64", "arm64"):
-            threads = ti.lang.impl.current_cfg().cpu_max_num_threads
+            # spinning workers need a core each: never more than the cores this process may use
+            cores = len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else os.cpu_count()
+            threads = min(ti.lang.impl.current_cfg().cpu_max_num_threads, cores or 1)
             self.workers = max(1, min(threads, MAX_WORKERS, self.n // PARTICLES_PER_WORKER))
 
         self.box = np.asarray(cfg.box.size, dtype=np.float64)
