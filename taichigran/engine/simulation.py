@@ -15,9 +15,9 @@ calls gives bitwise the same trajectory. Two schedules run these operations:
 * on the CPU, ``_run_workers``: one kernel launch for all n steps. Its parallel loop has one
   body per thread ("worker"); each owns a contiguous slice of particles (re-split by work at
   each neighbour-list rebuild) and the workers meet at spin barriers between the phases (two
-  per step). Launching a parallel Taichi loop costs
-  ~0.1 ms on small machines (waking the thread pool), more than a step of a 20,000-sphere box;
-  this schedule pays it once per call instead of twice per step.
+  per step). Launching a parallel Taichi loop costs ~0.1 ms on small machines (waking the
+  thread pool), a tenth of a step of a 20,000-sphere box; this schedule pays it once per call
+  instead of twice per step.
 * on a GPU (and on the CPU while ``force_hooks`` are set): two kernel launches per step,
   ``_kick_drift`` and ``_forces``.
 
@@ -230,12 +230,16 @@ class _Engine:
         self.bounds_for[None] = n_workers
 
     @ti.func
+    def _work(self, i):
+        """Cost estimate of particle i per step: 4 + listed partners + 4 x touching ones."""
+        return ti.cast(4 + self.nlist.count[i] + 4 * self.nlist.touching[i], ti.i64)
+
+    @ti.func
     def _split_by_work(self, n_workers):
-        """Slices of about equal work, estimated per particle as 4 + listed partners
-        + 4 x touching ones (the bottom of a bed has more contacts than its top)."""
+        """Slices of about equal work (the bottom of a bed has more contacts than its top)."""
         total = ti.cast(0, ti.i64)
         for i in range(self.n):
-            total += 4 + self.nlist.count[i] + 4 * self.nlist.touching[i]
+            total += self._work(i)
         w = 1
         done = ti.cast(0, ti.i64)
         self.bounds[0] = 0
@@ -243,7 +247,7 @@ class _Engine:
             while w < n_workers and done * n_workers >= w * total:
                 self.bounds[w] = i
                 w += 1
-            done += 4 + self.nlist.count[i] + 4 * self.nlist.touching[i]
+            done += self._work(i)
         while w <= n_workers:
             self.bounds[w] = self.n
             w += 1

@@ -91,6 +91,19 @@ def test_history_is_symmetric_and_cleared_when_contacts_open():
             assert np.array_equal(nl["shear"][i, k], -nl["shear"][j, kj])
             if np.linalg.norm(x[i] - x[j]) >= r[i] + r[j]:
                 assert not nl["shear"][i, k].any()
+    # the history masks: a clear bit promises a zero history (pair slots and walls)
+    sheared = sim.nlist.sheared.to_numpy()
+    for i in range(sim.n):
+        for k in range(min(nl["count"][i], 32)):
+            if not (sheared[i] >> k) & 1:
+                assert not nl["shear"][i, k].any()
+    assert np.any(sheared != 0)
+    wall_sheared = sim.state.wall_sheared.to_numpy()
+    wall_shear = sim.state.wall_shear.to_numpy()
+    for i in range(sim.n):
+        for k in range(6):
+            assert bool((wall_sheared[i] >> k) & 1) == bool(wall_shear[i, k].any())
+    assert np.any(wall_sheared != 0)
 
 
 def test_workers_split_the_particles_by_work_at_each_rebuild():
