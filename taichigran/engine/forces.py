@@ -1,7 +1,16 @@
 """Force and torque on one particle: pair contacts from the Verlet list, gravity, six walls.
 
-Evaluated as a gather (each thread owns one particle and writes only its own force, torque and
-history rows), in the order LAMMPS adds them: pair forces, gravity, walls.
+Each pair contact is evaluated once, by its *owner*, the particle of the lower index (the full
+Verlet list names the pair in both rows; ``mirror`` links the two slots). The evaluation is split
+in two sweeps so that no particle's force is written by two threads:
+
+1. ``owned_pair_forces`` (owner i): the contacts with the partners j > i. It sums i's side,
+   keeps the shear history in i's slot and *pushes* j's side, the force -F and the torque vector
+   tor, into j's slot of the pair (``shear`` and ``pushed_torque`` there); bit k of
+   ``touched[i]`` records that slot k touched.
+2. ``complete_force`` (each i): adds the pushed contributions of the touching pairs i does not
+   own (in slot order), gravity m g along -z, then the six walls, in the order LAMMPS adds them
+   (pairs, gravity, walls).
 """
 
 import taichi as ti
@@ -19,39 +28,42 @@ ContactParameters = ti.types.struct(
 
 
 @ti.func
-def may_be_sheared(mask, k):
-    """Whether bit k of a history mask is set (slots from 32 on have no bit: always true)."""
+def has_bit(mask, k):
+    """Whether bit k of a slot mask is set (slots from 32 on have no bit: always true)."""
     return k >= 32 or ((mask >> k) & 1) == 1
 
 
 @ti.func
-def marked(mask, k, sheared):
-    """mask with bit k set to `sheared` (slots from 32 on have no bit)."""
+def with_bit(mask, k, value):
+    """mask with bit k set to `value` (slots from 32 on have no bit)."""
     out = mask
     if k < 32:
-        out = (mask | (1 << k)) if sheared else (mask & ~(1 << k))
+        out = (mask | (1 << k)) if value else (mask & ~(1 << k))
     return out
 
 
 @ti.func
-def pair_forces(state: ti.template(), nlist: ti.template(), prm, i, dt, update_history,
-                tangential: ti.template()):
-    """Sum of the contact forces and torques of i's partners; advances/clears their histories.
+def owned_pair_forces(state: ti.template(), nlist: ti.template(), prm, i, dt, update_history,
+                      tangential: ti.template()):
+    """Sweep 1 for particle i: the contacts with its partners j > i, each evaluated once.
 
-    A history is read only where the row's mask says it may be nonzero, so open contacts cost
-    no history traffic."""
+    Writes i's side to force[i], torque[i] [N, N m]; pushes j's side into j's slot of the pair;
+    advances (or, for open contacts, clears) the histories in i's slots. A history is read only
+    where ``sheared[i]`` says it may be nonzero, so open contacts cost no history traffic."""
     f = vec3(0.0)
     tau = vec3(0.0)
     xi = state.position[i]
     ri = state.radius[i]
     mask = nlist.sheared[i] if ti.static(tangential) else 0
     new_mask = mask
-    for k in range(nlist.count[i]):
+    touched = 0
+    for k in range(nlist.first_owned[i], nlist.count[i]):  # the partners j > i
         j = nlist.partner[i, k]
         delta_x = xi - state.position[j]
         rsq = delta_x[0] * delta_x[0] + delta_x[1] * delta_x[1] + delta_x[2] * delta_x[2]
         rj = state.radius[j]
         radsum = ri + rj
+        m = nlist.mirror[i, k]
         if rsq < radsum * radsum:
             mi = state.mass[i]
             mj = state.mass[j]
@@ -60,7 +72,7 @@ def pair_forces(state: ti.template(), nlist: ti.template(), prm, i, dt, update_h
             r_omega = ri * state.angular_velocity[i] + rj * state.angular_velocity[j]
             shear = vec3(0.0)
             if ti.static(tangential):
-                if may_be_sheared(mask, k):
+                if has_bit(mask, k):
                     shear = nlist.shear[i, k]
             fc, tor, s = hooke_history(
                 delta_x, rsq, radsum, v_rel, r_omega, m_eff,
@@ -68,18 +80,42 @@ def pair_forces(state: ti.template(), nlist: ti.template(), prm, i, dt, update_h
                 shear, dt, update_history, tangential,
             )
             f += fc
+            nlist.shear[j, m] = -fc
+            touched = with_bit(touched, k, True)
             if ti.static(tangential):
                 tau -= ri * tor
+                nlist.pushed_torque[j, m] = tor
                 nlist.shear[i, k] = s
-                new_mask = marked(new_mask, k, s.any())
-        elif ti.static(tangential):
-            # the contact is open: forget its history
-            if may_be_sheared(mask, k):
-                nlist.shear[i, k] = vec3(0.0)
-                new_mask = marked(new_mask, k, False)
+                new_mask = with_bit(new_mask, k, s.any())
+        else:
+            if k >= 32:  # no bit tells the partner that this contact is open
+                nlist.shear[j, m] = vec3(0.0)
+                if ti.static(tangential):
+                    nlist.pushed_torque[j, m] = vec3(0.0)
+            if ti.static(tangential):
+                # the contact is open: forget its history
+                if has_bit(mask, k):
+                    nlist.shear[i, k] = vec3(0.0)
+                    new_mask = with_bit(new_mask, k, False)
+    nlist.touched[i] = touched
     if ti.static(tangential):
         if new_mask != mask:
             nlist.sheared[i] = new_mask
+    state.force[i] = f
+    state.torque[i] = tau
+
+
+@ti.func
+def pushed_pair_forces(state: ti.template(), nlist: ti.template(), i, f, tau, tangential: ti.template()):
+    """f, tau plus the contributions pushed to i by the owners (j < i) of its touching pairs,
+    in slot order: -F of the owner's side, and -r_i tor."""
+    ri = state.radius[i]
+    for k in range(nlist.first_owned[i]):  # the partners j < i
+        j = nlist.partner[i, k]
+        if has_bit(nlist.touched[j], nlist.mirror[i, k]):
+            f += nlist.shear[i, k]
+            if ti.static(tangential):
+                tau -= ri * nlist.pushed_torque[i, k]
     return f, tau
 
 
@@ -96,7 +132,7 @@ def wall_contact(state: ti.template(), prm, i, k: ti.template(), lo, hi, v_wall,
     if touching:
         shear = vec3(0.0)
         if ti.static(tangential):
-            if may_be_sheared(state.wall_sheared[i], k):
+            if has_bit(state.wall_sheared[i], k):
                 shear = state.wall_shear[i, k]
         fc, tor, s = hooke_history(
             delta_x, rsq, ri, state.velocity[i] - v_wall, ri * state.angular_velocity[i],
@@ -121,9 +157,9 @@ def add_wall_forces(state: ti.template(), prm, i, f, tau, lo, hi, v_wall, dt, up
             if ti.static(tangential):
                 tau -= ri * tor
         if ti.static(tangential):
-            if touching or may_be_sheared(mask, k):
+            if touching or has_bit(mask, k):
                 state.wall_shear[i, k] = s
-                new_mask = marked(new_mask, k, s.any())
+                new_mask = with_bit(new_mask, k, s.any())
     if ti.static(tangential):
         if new_mask != mask:
             state.wall_sheared[i] = new_mask
@@ -131,10 +167,11 @@ def add_wall_forces(state: ti.template(), prm, i, f, tau, lo, hi, v_wall, dt, up
 
 
 @ti.func
-def particle_force(state: ti.template(), nlist: ti.template(), prm, i, lo, hi, v_wall, dt,
+def complete_force(state: ti.template(), nlist: ti.template(), prm, i, lo, hi, v_wall, dt,
                    update_history, pair_tangential: ti.template(), wall_tangential: ti.template()):
-    """F_i and tau_i: pair contacts, then gravity m g along -z, then the walls."""
-    f, tau = pair_forces(state, nlist, prm, i, dt, update_history, pair_tangential)
+    """Sweep 2 for particle i (after sweep 1 of every particle): F_i and tau_i are the owned
+    pair contacts, the pushed ones, gravity m g along -z, then the walls."""
+    f, tau = pushed_pair_forces(state, nlist, i, state.force[i], state.torque[i], pair_tangential)
     f[2] -= state.mass[i] * prm.g
     f, tau = add_wall_forces(state, prm, i, f, tau, lo, hi, v_wall, dt, update_history, wall_tangential)
     state.force[i] = f

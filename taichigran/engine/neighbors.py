@@ -1,16 +1,23 @@
 """Neighbour search: a cell list (counting sort) and a full Verlet list with a skin.
 
 Each particle i keeps up to ``capacity`` partners j with |x_i - x_j| < r_i + r_j + skin, in
-its own row of ``partner`` (the pair appears in both rows), together with the contact's shear
-history in ``shear``. The list is rebuilt when a particle has moved more than skin/2 since the
-last build. A rebuild keeps the surviving partners in their slots, with their history, and
-appends the new ones in cell order: history survives rebuilds, and every step of the build is
-in a fixed order (serial binning, a per-particle scan), so results never depend on thread
-scheduling. The pair criterion is symmetric bitwise, so i lists j exactly when j lists i.
+its own row of ``partner`` (the pair appears in both rows; ``mirror[i, k]`` is the slot of i in
+the row of its k-th partner). The pair's *owner* is its particle of the lower index: the owner's
+slot holds the contact's shear history in ``shear``; the other slot receives what the owner
+pushes at each force evaluation (the partner's force in ``shear``, the torque vector in
+``pushed_torque``; see :mod:`taichigran.engine.forces`). The list is rebuilt when a particle has
+moved more than skin/2 since the last build. Rows are sorted by partner index: the partners
+j < i come first, the owned ones from ``first_owned[i]`` on, and the contacts are summed in that
+order whenever the list was built. A rebuild keeps the surviving partners with their history and
+inserts the new ones in order, so the history survives rebuilds and results depend neither on
+thread scheduling nor on when rebuilds happen. The pair criterion is symmetric bitwise, so i lists j
+exactly when j lists i.
 
-``sheared[i]`` has bit k set where ``shear[i, k]`` may be nonzero (a clear bit means it is zero;
-slots from 32 on have no bit): the force loop reads histories only there. A rebuild recomputes
-the bits from the histories; code that writes nonzero histories from outside should request one.
+``sheared[i]`` has bit k set where the owned slot's ``shear[i, k]`` may be nonzero (a clear bit
+means it is zero; slots from 32 on have no bit): the force loop reads histories only there. A
+rebuild recomputes the bits from the histories; code that writes nonzero histories from outside
+should request one. ``touched[i]`` has bit k set where the owned pair in slot k touched at the
+last force evaluation (what the partner reads to know that a push is there).
 """
 
 import numpy as np
@@ -44,13 +51,18 @@ class NeighborList:
 
         fb = ti.FieldsBuilder()
         self.partner = ti.field(ti.i32)
+        self.mirror = ti.field(ti.i32)
         self.shear = ti.Vector.field(3, ti.f64)
-        fb.dense(ti.ij, (self.n, self.capacity)).place(self.partner)
+        self.pushed_torque = ti.Vector.field(3, ti.f64)
+        fb.dense(ti.ij, (self.n, self.capacity)).place(self.partner, self.mirror)
         fb.dense(ti.ij, (self.n, self.capacity)).place(self.shear)
+        fb.dense(ti.ij, (self.n, self.capacity)).place(self.pushed_torque)
         self.count = ti.field(ti.i32)
+        self.first_owned = ti.field(ti.i32)
         self.sheared = ti.field(ti.i32)
+        self.touched = ti.field(ti.i32)
         self.x_ref = ti.Vector.field(3, ti.f64)
-        fb.dense(ti.i, self.n).place(self.count, self.sheared, self.x_ref)
+        fb.dense(ti.i, self.n).place(self.count, self.first_owned, self.sheared, self.touched, self.x_ref)
         self.cell_of = ti.field(ti.i32)
         self.cell_particles = ti.field(ti.i32)
         self.touching = ti.field(ti.i32)  # partners in contact at the last rebuild (a work estimate)
@@ -78,7 +90,9 @@ class NeighborList:
 
     def clear_history(self) -> None:
         self.shear.fill(0.0)
+        self.pushed_torque.fill(0.0)
         self.sheared.fill(0)
+        self.touched.fill(0)
         self.count.fill(0)
         self.request_rebuild()
 
@@ -92,10 +106,25 @@ class NeighborList:
         }
 
     def load(self, arrays: dict) -> None:
+        """Restore :meth:`to_numpy` arrays (rows are put in partner order, as a rebuild leaves them)."""
+        arrays = dict(arrays)
+        partner = np.array(arrays["partner"], dtype=np.int32)
+        shear = np.array(arrays["shear"], dtype=np.float64)
+        count = np.asarray(arrays["count"], dtype=np.int32)
+        slots = np.arange(self.capacity)[None, :]
+        key = np.where(slots < count[:, None], partner, np.iinfo(np.int32).max)
+        order = np.argsort(key, axis=1, kind="stable")
+        arrays["partner"] = np.take_along_axis(partner, order, axis=1)
+        arrays["shear"] = np.take_along_axis(shear, order[:, :, None], axis=1)
+        ids = np.arange(self.n)[:, None]
+        owned = (arrays["partner"] > ids) & (slots < count[:, None])
+        first = np.where(owned.any(axis=1), owned.argmax(axis=1), count)
+        self.first_owned.from_numpy(first.astype(np.int32))
         for name in ("partner", "shear", "count", "x_ref", "flags"):
             dtype = np.int32 if name in ("partner", "count", "flags") else np.float64
             getattr(self, name).from_numpy(np.ascontiguousarray(arrays[name], dtype=dtype))
         self.sheared.fill(-1)  # every slot may hold a history until the next rebuild
+        self._find_all_mirrors()
 
     def destroy(self) -> None:
         if self._tree is not None:
@@ -109,6 +138,23 @@ class NeighborList:
         d = state.position[i] - self.x_ref[i]
         if d.dot(d) > 0.25 * self.skin * self.skin:
             self.flags[0] = 1
+
+    @ti.func
+    def find_mirrors(self, i):
+        """mirror[i, k] = the slot of i in the row of partner[i, k] (all rows must be built)."""
+        for k in range(self.count[i]):
+            j = self.partner[i, k]
+            m = 0
+            for q in range(self.count[j]):
+                if self.partner[j, q] == i:
+                    m = q
+                    break
+            self.mirror[i, k] = m
+
+    @ti.kernel
+    def _find_all_mirrors(self):
+        for i in range(self.n):
+            self.find_mirrors(i)
 
     @ti.func
     def cell_coords(self, x):
@@ -150,17 +196,14 @@ class NeighborList:
 
     @ti.func
     def rebuild_particle(self, state: ti.template(), i):
-        """Rebuild row i: keep surviving partners (and their history), append new ones."""
+        """Rebuild row i, sorted by partner index: keep the surviving partners (with their
+        history), insert the new ones in order; then the masks and first_owned[i]."""
         kept = 0
-        sheared = 0
         for k in range(self.count[i]):
             j = self.partner[i, k]
             if self.within_cutoff(state, i, j):
-                s = self.shear[i, k]
                 self.partner[i, kept] = j
-                self.shear[i, kept] = s
-                if kept < 32 and s.any():
-                    sheared |= 1 << kept
+                self.shear[i, kept] = self.shear[i, k]
                 kept += 1
         filled = kept
         c0 = self.cell_coords(state.position[i])
@@ -177,26 +220,49 @@ class NeighborList:
                         for p in range(self.cell_start[cell], self.cell_start[cell + 1]):
                             j = self.cell_particles[p]
                             if j != i and self.within_cutoff(state, i, j):
-                                known = 0
-                                for k in range(kept):
-                                    if self.partner[i, k] == j:
-                                        known = 1
-                                        break
-                                if not known:
-                                    if filled < self.capacity:
-                                        self.partner[i, filled] = j
-                                        self.shear[i, filled] = vec3(0.0)
-                                        filled += 1
-                                    else:
-                                        self.flags[1] = 1
+                                filled += self._insert_partner(i, j, filled)
         self.count[i] = filled
-        self.sheared[i] = sheared
-        self.x_ref[i] = state.position[i]
+        self._finish_row(state, i)
+
+    @ti.func
+    def _insert_partner(self, i, j, filled):
+        """Insert j into the sorted row i of `filled` partners unless it is there (it survived).
+        Returns 1 if it was inserted; sets flags[1] if the row was full."""
+        pos = 0
+        while pos < filled and self.partner[i, pos] < j:
+            pos += 1
+        inserted = 0
+        if pos == filled or self.partner[i, pos] != j:
+            if filled < self.capacity:
+                q = filled
+                while q > pos:
+                    self.partner[i, q] = self.partner[i, q - 1]
+                    self.shear[i, q] = self.shear[i, q - 1]
+                    q -= 1
+                self.partner[i, pos] = j
+                self.shear[i, pos] = vec3(0.0)
+                inserted = 1
+            else:
+                self.flags[1] = 1
+        return inserted
+
+    @ti.func
+    def _finish_row(self, state: ti.template(), i):
+        """first_owned[i], the history mask of the owned slots, x_ref and the touching count."""
+        first = self.count[i]
+        sheared = 0
         touching = 0
-        for k in range(filled):
+        for k in range(self.count[i]):
             j = self.partner[i, k]
+            if j > i:
+                first = ti.min(first, k)
+                if k < 32 and self.shear[i, k].any():
+                    sheared |= 1 << k
             d = state.position[i] - state.position[j]
             rs = state.radius[i] + state.radius[j]
             if d.dot(d) < rs * rs:
                 touching += 1
+        self.first_owned[i] = first
+        self.sheared[i] = sheared
         self.touching[i] = touching
+        self.x_ref[i] = state.position[i]

@@ -44,7 +44,7 @@ from ..config import Config
 from ..errors import InputError, SimulationError
 from . import insertion, stability
 from .container import N_WALLS, SinusoidalShaking
-from .forces import ContactParameters, particle_force, wall_contact
+from .forces import ContactParameters, complete_force, owned_pair_forces, wall_contact
 from .integrator import INERTIA_FACTOR, drift, half_kick, kick_factors
 from .neighbors import NeighborList, list_capacity
 from .runtime import init_taichi
@@ -156,6 +156,8 @@ class _Engine:
             self.nlist.bin_particles(self.state)
         for i in range(self.nlist.flags[3]):
             self.nlist.rebuild_particle(self.state, i)
+        for i in range(self.nlist.flags[3]):
+            self.nlist.find_mirrors(i)
         self._finish_rebuild()
 
     @ti.func
@@ -179,9 +181,13 @@ class _Engine:
         self.nlist.mark_if_moved(self.state, i)
 
     @ti.func
-    def _force_particle(self, i, update_history, pt: ti.template(), wt: ti.template()):
-        particle_force(self.state, self.nlist, self.prm[None], i, self.walls[0], self.walls[1],
-                       self.walls[2], self.scalars[0], update_history, pt, wt)
+    def _owned_forces_particle(self, i, update_history, pt: ti.template()):
+        owned_pair_forces(self.state, self.nlist, self.prm[None], i, self.scalars[0], update_history, pt)
+
+    @ti.func
+    def _complete_force_particle(self, i, lo, hi, v_wall, update_history, pt: ti.template(), wt: ti.template()):
+        complete_force(self.state, self.nlist, self.prm[None], i, lo, hi, v_wall, self.scalars[0],
+                       update_history, pt, wt)
 
     @ti.kernel
     def _kick_drift(self, finish_previous: ti.i32):
@@ -193,7 +199,9 @@ class _Engine:
         self._advance_clock(advance)
         self._rebuild_if_requested()
         for i in range(self.n):
-            self._force_particle(i, update_history, pt, wt)
+            self._owned_forces_particle(i, update_history, pt)
+        for i in range(self.n):
+            self._complete_force_particle(i, self.walls[0], self.walls[1], self.walls[2], update_history, pt, wt)
 
     @ti.func
     def _rendezvous(self, w, n_workers):
@@ -256,16 +264,18 @@ class _Engine:
     @ti.func
     def _worker(self, w, n_workers, n_steps, pt: ti.template(), wt: ti.template()):
         """n_steps steps of worker w (of n_workers): its slice of particles, bounds[w] ..
-        bounds[w + 1] - 1, re-split by work at each neighbour-list rebuild."""
+        bounds[w + 1] - 1, re-split by work at each neighbour-list rebuild. Per step: the owned
+        pair contacts; barrier; the complete forces, final kick, next half kick and drift;
+        barrier."""
         if self._rendezvous(w, n_workers):
             steps = self.clock[0]
             passed = ti.cast(0, ti.i64)
+            begin = ti.atomic_or(self.bounds[w], 0)
+            end = ti.atomic_or(self.bounds[w + 1], 0)
+            for i in range(begin, end):
+                self._kick_drift_particle(i, 0)
+            passed = self._barrier(passed, n_workers)
             for s in range(n_steps):
-                begin = ti.atomic_or(self.bounds[w], 0)
-                end = ti.atomic_or(self.bounds[w + 1], 0)
-                for i in range(begin, end):
-                    self._kick_drift_particle(i, s > 0)
-                passed = self._barrier(passed, n_workers)
                 if self.scalars[2] > 0:
                     steps += 1
                 lo, hi, v_wall = self._container(steps)
@@ -276,6 +286,8 @@ class _Engine:
                     for i in range(begin, end):
                         self.nlist.rebuild_particle(self.state, i)
                     passed = self._barrier(passed, n_workers)
+                    for i in range(begin, end):
+                        self.nlist.find_mirrors(i)
                     if w == 0:
                         self._finish_rebuild()
                         self._split_by_work(n_workers)
@@ -283,13 +295,16 @@ class _Engine:
                     begin = ti.atomic_or(self.bounds[w], 0)
                     end = ti.atomic_or(self.bounds[w + 1], 0)
                 for i in range(begin, end):
-                    particle_force(self.state, self.nlist, self.prm[None], i, lo, hi, v_wall,
-                                   self.scalars[0], 1, pt, wt)
+                    self._owned_forces_particle(i, 1, pt)
                 passed = self._barrier(passed, n_workers)
-            begin = ti.atomic_or(self.bounds[w], 0)
-            end = ti.atomic_or(self.bounds[w + 1], 0)
-            for i in range(begin, end):
-                self._final_kick_particle(i)
+                last = s == n_steps - 1
+                for i in range(begin, end):
+                    self._complete_force_particle(i, lo, hi, v_wall, 1, pt, wt)
+                    if last:
+                        self._final_kick_particle(i)
+                    else:
+                        self._kick_drift_particle(i, 1)
+                passed = self._barrier(passed, n_workers)
             if w == 0:
                 self.clock[0] = steps
                 self.walls[0], self.walls[1], self.walls[2] = self._container(steps)

@@ -78,26 +78,45 @@ def test_history_survives_forced_rebuilds():
     assert not np.array_equal(ref.get_state()["position"], amnesic.get_state()["position"])
 
 
-def test_history_is_symmetric_and_cleared_when_contacts_open():
+def test_pair_slots_owner_history_and_pushes():
+    """Each pair is evaluated once, by its owner (the lower index): the owner's slot holds the
+    history (cleared when the contact opens), the partner's slot the force pushed to it."""
     sim = frictional_pile()
-    sim.step(3000)
+    sim.settle()
+    sim.step(2000)
     nl = sim.nlist.to_numpy()
-    x = sim.get_state()["position"]
-    r = sim.get_state()["radius"]
+    mirror = sim.nlist.mirror.to_numpy()
+    touched = sim.nlist.touched.to_numpy()
+    sheared = sim.nlist.sheared.to_numpy()
+    s = sim.get_state()
+    x, r, m = s["position"], s["radius"], s["mass"]
+    cfg = sim.cfg
+    # velocities at the last force evaluation: before the final half kick
+    v_half = s["velocity"] - 0.5 * cfg.run.dt * s["force"] / m[:, None]
+    pushes = 0
     for i in range(sim.n):
         for k in range(nl["count"][i]):
             j = nl["partner"][i, k]
-            kj = list(nl["partner"][j, : nl["count"][j]]).index(i)
-            assert np.array_equal(nl["shear"][i, k], -nl["shear"][j, kj])
-            if np.linalg.norm(x[i] - x[j]) >= r[i] + r[j]:
-                assert not nl["shear"][i, k].any()
-    # the history masks: a clear bit promises a zero history (pair slots and walls)
-    sheared = sim.nlist.sheared.to_numpy()
-    for i in range(sim.n):
-        for k in range(min(nl["count"][i], 32)):
-            if not (sheared[i] >> k) & 1:
-                assert not nl["shear"][i, k].any()
+            assert nl["partner"][j, mirror[i, k]] == i
+            d = x[i] - x[j]
+            touching = d @ d < (r[i] + r[j]) ** 2
+            if j > i:  # owned slot: history, bits
+                assert bool((touched[i] >> k) & 1) == touching
+                if not touching:
+                    assert not nl["shear"][i, k].any()
+                if k < 32 and not (sheared[i] >> k) & 1:
+                    assert not nl["shear"][i, k].any()
+            elif touching:  # pushed by j: normal part of the force on i
+                dist = np.sqrt(d @ d)
+                n = d / dist
+                meff = m[i] * m[j] / (m[i] + m[j])
+                vn = (v_half[i] - v_half[j]) @ n
+                f_n = cfg.contact.kn * (r[i] + r[j] - dist) - meff * cfg.contact.gamma_n * vn
+                assert nl["shear"][i, k] @ n == pytest.approx(f_n, rel=1e-9, abs=1e-12 * abs(f_n) + 1e-18)
+                pushes += 1
+    assert pushes > sim.n  # a settled pile: ~2 contacts per particle pushed
     assert np.any(sheared != 0)
+    # the wall history masks: a bit is set exactly where the wall history is nonzero
     wall_sheared = sim.state.wall_sheared.to_numpy()
     wall_shear = sim.state.wall_shear.to_numpy()
     for i in range(sim.n):
