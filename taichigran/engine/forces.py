@@ -112,10 +112,10 @@ def pushed_pair_forces(state: ti.template(), nlist: ti.template(), i, f, tau, ta
     ri = state.radius[i]
     for k in range(nlist.first_owned[i]):  # the partners j < i
         j = nlist.partner[i, k]
-        if has_bit(nlist.touched[j], nlist.mirror[i, k]):
-            f += nlist.shear[i, k]
-            if ti.static(tangential):
-                tau -= ri * nlist.pushed_torque[i, k]
+        touching = has_bit(nlist.touched[j], nlist.mirror[i, k])
+        f += ti.select(touching, nlist.shear[i, k], vec3(0.0))
+        if ti.static(tangential):
+            tau -= ri * ti.select(touching, nlist.pushed_torque[i, k], vec3(0.0))
     return f, tau
 
 
