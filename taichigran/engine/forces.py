@@ -72,8 +72,7 @@ def owned_pair_forces(state: ti.template(), nlist: ti.template(), prm, i, dt, up
             r_omega = ri * state.angular_velocity[i] + rj * state.angular_velocity[j]
             shear = vec3(0.0)
             if ti.static(tangential):
-                if has_bit(mask, k):
-                    shear = nlist.shear[i, k]
+                shear = ti.select(has_bit(mask, k), nlist.shear[i, k], vec3(0.0))
             fc, tor, s = hooke_history(
                 delta_x, rsq, radsum, v_rel, r_omega, m_eff,
                 prm.kn, prm.kt, prm.gamma_n, prm.gamma_t, prm.xmu,
