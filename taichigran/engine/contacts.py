@@ -80,13 +80,12 @@ def hooke_history(
         fs = ti.sqrt(f_t[0] * f_t[0] + f_t[1] * f_t[1] + f_t[2] * f_t[2])
         # Coulomb limit Fn_lim = xmu |kn delta - m_eff gamma_n (v_r . n)|
         fn = xmu * ti.abs(ccel * r)
-        # at the Coulomb limit (fs > fn) the history is rescaled to give |F_t| = fn (F_t = 0
-        # for an empty history); computed without branches, which sliding makes unpredictable
-        sliding = fs > fn
-        ratio = fn / ti.select(sliding, fs, 1.0)
-        damp_kt = damp_t / kt
-        s = ti.select(sliding and shear_sq != 0.0, ratio * (s + damp_kt) - damp_kt, s)
-        f_t = ti.select(sliding, ti.select(shear_sq != 0.0, f_t * ratio, vec3(0.0)), f_t)
+        if fs > fn:
+            if shear_sq != 0.0:
+                s = (fn / fs) * (s + damp_t / kt) - damp_t / kt
+                f_t *= fn / fs
+            else:
+                f_t = vec3(0.0)
         force += f_t
         # tor = (del x F_t) / r
         tor = rinv * vec3(

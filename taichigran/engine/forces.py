@@ -1,16 +1,16 @@
 """Force and torque on one particle: pair contacts from the Verlet list, gravity, six walls.
 
 Each pair contact is evaluated once, by its *owner*, the particle of the lower index (the full
-Verlet list names the pair in both rows; ``mirror`` links the two slots). The evaluation is split
-in two sweeps so that no particle's force is written by two threads:
+Verlet list names the pair in both rows, sorted by partner index; ``mirror`` links the two
+slots). The evaluation is split in two sweeps so that no particle's force is written by two
+threads:
 
 1. ``owned_pair_forces`` (owner i): the contacts with the partners j > i. It sums i's side,
    keeps the shear history in i's slot and *pushes* j's side, the force -F and the torque vector
-   tor, into j's slot of the pair (``shear`` and ``pushed_torque`` there); bit k of
-   ``touched[i]`` records that slot k touched.
-2. ``complete_force`` (each i): adds the pushed contributions of the touching pairs i does not
-   own (in slot order), gravity m g along -z, then the six walls, in the order LAMMPS adds them
-   (pairs, gravity, walls).
+   tor (zero when the spheres do not touch), into j's slot of the pair (``shear`` and
+   ``pushed_torque`` there).
+2. ``complete_force`` (each i): adds the contributions pushed to it (in slot order), gravity
+   m g along -z, then the six walls, in the order LAMMPS adds them (pairs, gravity, walls).
 """
 
 import taichi as ti
@@ -47,74 +47,70 @@ def owned_pair_forces(state: ti.template(), nlist: ti.template(), prm, i, dt, up
                       tangential: ti.template()):
     """Sweep 1 for particle i: the contacts with its partners j > i, each evaluated once.
 
-    Writes i's side to force[i], torque[i] [N, N m]; pushes j's side into j's slot of the pair;
-    advances (or, for open contacts, clears) the histories in i's slots. A history is read only
-    where ``sheared[i]`` says it may be nonzero, so open contacts cost no history traffic."""
+    Writes i's side to force[i], torque[i] [N, N m]; pushes j's side into j's slot of the pair
+    (zero for an open contact); advances the histories in i's slots (an open contact's history
+    is forgotten: zero). Without friction every listed pair is evaluated and the result masked
+    by whether the spheres touch: the loop then has no branch that depends on the contacts, and
+    the processor overlaps consecutive contacts instead of guessing which ones touch (with
+    friction the contact is long enough that skipping the open ones pays)."""
     f = vec3(0.0)
     tau = vec3(0.0)
     xi = state.position[i]
     ri = state.radius[i]
     mask = nlist.sheared[i] if ti.static(tangential) else 0
-    new_mask = mask
-    touched = 0
+    new_mask = 0
     for k in range(nlist.first_owned[i], nlist.count[i]):  # the partners j > i
         j = nlist.partner[i, k]
         delta_x = xi - state.position[j]
         rsq = delta_x[0] * delta_x[0] + delta_x[1] * delta_x[1] + delta_x[2] * delta_x[2]
-        rj = state.radius[j]
-        radsum = ri + rj
-        m = nlist.mirror[i, k]
-        if rsq < radsum * radsum:
-            mi = state.mass[i]
-            mj = state.mass[j]
-            m_eff = mi * mj / (mi + mj)
-            v_rel = state.velocity[i] - state.velocity[j]
-            r_omega = ri * state.angular_velocity[i] + rj * state.angular_velocity[j]
-            shear = vec3(0.0)
-            if ti.static(tangential):
+        radsum = ri + state.radius[j]
+        touching = rsq < radsum * radsum
+        fc = vec3(0.0)
+        if ti.static(tangential):
+            tor = vec3(0.0)
+            s = vec3(0.0)
+            if touching:
                 shear = ti.select(has_bit(mask, k), nlist.shear[i, k], vec3(0.0))
-            fc, tor, s = hooke_history(
-                delta_x, rsq, radsum, v_rel, r_omega, m_eff,
-                prm.kn, prm.kt, prm.gamma_n, prm.gamma_t, prm.xmu,
-                shear, dt, update_history, tangential,
-            )
-            f += fc
-            nlist.shear[j, m] = -fc
-            touched = with_bit(touched, k, True)
-            if ti.static(tangential):
-                tau -= ri * tor
-                nlist.pushed_torque[j, m] = tor
-                nlist.shear[i, k] = s
-                new_mask = with_bit(new_mask, k, s.any())
+                fc, tor, s = pair_contact(state, prm, i, j, delta_x, rsq, radsum, shear, dt,
+                                          update_history, tangential)
+            tau -= ri * tor
+            nlist.pushed_torque[j, nlist.mirror[i, k]] = tor
+            nlist.shear[i, k] = s
+            new_mask = with_bit(new_mask, k, s.any())
         else:
-            if k >= 32:  # no bit tells the partner that this contact is open
-                nlist.shear[j, m] = vec3(0.0)
-                if ti.static(tangential):
-                    nlist.pushed_torque[j, m] = vec3(0.0)
-            if ti.static(tangential):
-                # the contact is open: forget its history
-                if has_bit(mask, k):
-                    nlist.shear[i, k] = vec3(0.0)
-                    new_mask = with_bit(new_mask, k, False)
-    nlist.touched[i] = touched
+            fc, _, _ = pair_contact(state, prm, i, j, delta_x, rsq, radsum, vec3(0.0), dt,
+                                    update_history, tangential)
+            fc = ti.select(touching, fc, vec3(0.0))
+        f += fc
+        nlist.shear[j, nlist.mirror[i, k]] = -fc
     if ti.static(tangential):
-        if new_mask != mask:
-            nlist.sheared[i] = new_mask
+        nlist.sheared[i] = new_mask
     state.force[i] = f
     state.torque[i] = tau
 
 
 @ti.func
+def pair_contact(state: ti.template(), prm, i, j, delta_x, rsq, radsum, shear, dt, update_history,
+                 tangential: ti.template()):
+    """hooke_history for the pair (i, j): (F_i [N], tor [N], new shear [m])."""
+    mi = state.mass[i]
+    mj = state.mass[j]
+    m_eff = mi * mj / (mi + mj)
+    v_rel = state.velocity[i] - state.velocity[j]
+    r_omega = state.radius[i] * state.angular_velocity[i] + state.radius[j] * state.angular_velocity[j]
+    return hooke_history(delta_x, rsq, radsum, v_rel, r_omega, m_eff, prm.kn, prm.kt, prm.gamma_n,
+                         prm.gamma_t, prm.xmu, shear, dt, update_history, tangential)
+
+
+@ti.func
 def pushed_pair_forces(state: ti.template(), nlist: ti.template(), i, f, tau, tangential: ti.template()):
-    """f, tau plus the contributions pushed to i by the owners (j < i) of its touching pairs,
-    in slot order: -F of the owner's side, and -r_i tor."""
+    """f, tau plus the contributions pushed to i by the owners (j < i) of its pairs, in slot
+    order: -F of the owner's side, and -r_i tor (zero for open contacts)."""
     ri = state.radius[i]
     for k in range(nlist.first_owned[i]):  # the partners j < i
-        j = nlist.partner[i, k]
-        touching = has_bit(nlist.touched[j], nlist.mirror[i, k])
-        f += ti.select(touching, nlist.shear[i, k], vec3(0.0))
+        f += nlist.shear[i, k]
         if ti.static(tangential):
-            tau -= ri * ti.select(touching, nlist.pushed_torque[i, k], vec3(0.0))
+            tau -= ri * nlist.pushed_torque[i, k]
     return f, tau
 
 

@@ -16,8 +16,7 @@ exactly when j lists i.
 ``sheared[i]`` has bit k set where the owned slot's ``shear[i, k]`` may be nonzero (a clear bit
 means it is zero; slots from 32 on have no bit): the force loop reads histories only there. A
 rebuild recomputes the bits from the histories; code that writes nonzero histories from outside
-should request one. ``touched[i]`` has bit k set where the owned pair in slot k touched at the
-last force evaluation (what the partner reads to know that a push is there).
+should request one.
 """
 
 import numpy as np
@@ -60,9 +59,8 @@ class NeighborList:
         self.count = ti.field(ti.i32)
         self.first_owned = ti.field(ti.i32)
         self.sheared = ti.field(ti.i32)
-        self.touched = ti.field(ti.i32)
         self.x_ref = ti.Vector.field(3, ti.f64)
-        fb.dense(ti.i, self.n).place(self.count, self.first_owned, self.sheared, self.touched, self.x_ref)
+        fb.dense(ti.i, self.n).place(self.count, self.first_owned, self.sheared, self.x_ref)
         self.cell_of = ti.field(ti.i32)
         self.cell_particles = ti.field(ti.i32)
         self.touching = ti.field(ti.i32)  # partners in contact at the last rebuild (a work estimate)
@@ -92,7 +90,6 @@ class NeighborList:
         self.shear.fill(0.0)
         self.pushed_torque.fill(0.0)
         self.sheared.fill(0)
-        self.touched.fill(0)
         self.count.fill(0)
         self.request_rebuild()
 

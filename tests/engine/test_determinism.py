@@ -80,39 +80,47 @@ def test_history_survives_forced_rebuilds():
 
 def test_pair_slots_owner_history_and_pushes():
     """Each pair is evaluated once, by its owner (the lower index): the owner's slot holds the
-    history (cleared when the contact opens), the partner's slot the force pushed to it."""
+    history (cleared when the contact opens), the partner's slot the force and torque vector
+    pushed to it (zero for an open contact); rows are sorted by partner index."""
     sim = frictional_pile()
     sim.settle()
     sim.step(2000)
     nl = sim.nlist.to_numpy()
     mirror = sim.nlist.mirror.to_numpy()
-    touched = sim.nlist.touched.to_numpy()
+    pushed_torque = sim.nlist.pushed_torque.to_numpy()
     sheared = sim.nlist.sheared.to_numpy()
     s = sim.get_state()
     x, r, m = s["position"], s["radius"], s["mass"]
     cfg = sim.cfg
     # velocities at the last force evaluation: before the final half kick
     v_half = s["velocity"] - 0.5 * cfg.run.dt * s["force"] / m[:, None]
+    first_owned = sim.nlist.first_owned.to_numpy()
     pushes = 0
     for i in range(sim.n):
+        row = nl["partner"][i, : nl["count"][i]]
+        assert np.all(np.diff(row) > 0)  # sorted by partner index: the owned ones last
+        assert first_owned[i] == np.searchsorted(row, i)
         for k in range(nl["count"][i]):
             j = nl["partner"][i, k]
             assert nl["partner"][j, mirror[i, k]] == i
             d = x[i] - x[j]
             touching = d @ d < (r[i] + r[j]) ** 2
             if j > i:  # owned slot: history, bits
-                assert bool((touched[i] >> k) & 1) == touching
                 if not touching:
                     assert not nl["shear"][i, k].any()
                 if k < 32 and not (sheared[i] >> k) & 1:
                     assert not nl["shear"][i, k].any()
-            elif touching:  # pushed by j: normal part of the force on i
+            elif not touching:  # pushed by j: nothing
+                assert not nl["shear"][i, k].any() and not pushed_torque[i, k].any()
+            else:  # pushed by j: the normal part of the force on i
                 dist = np.sqrt(d @ d)
                 n = d / dist
                 meff = m[i] * m[j] / (m[i] + m[j])
                 vn = (v_half[i] - v_half[j]) @ n
                 f_n = cfg.contact.kn * (r[i] + r[j] - dist) - meff * cfg.contact.gamma_n * vn
                 assert nl["shear"][i, k] @ n == pytest.approx(f_n, rel=1e-9, abs=1e-12 * abs(f_n) + 1e-18)
+                tor = pushed_torque[i, k]  # (del x F_t) / r: perpendicular to the normal
+                assert abs(tor @ n) <= 1e-9 * np.linalg.norm(tor) + 1e-30
                 pushes += 1
     assert pushes > sim.n  # a settled pile: ~2 contacts per particle pushed
     assert np.any(sheared != 0)
