@@ -2,10 +2,9 @@
 
 One ``@ti.func`` serves both the particle-particle and the particle-wall contact (MODEL.md
 section 2); the wall is the partner j of infinite mass (m_eff = m_i, r_j = 0). The arithmetic
-follows LAMMPS' source statement for statement so that the two agree to round-off, and it is
-exactly antisymmetric under i <-> j (every term changes sign bitwise), which lets the engine
-evaluate each pair from both sides (a gather over a full neighbour list, no atomics) and still
-conserve momentum to round-off.
+follows LAMMPS' source statement for statement so that the two agree to round-off. The engine
+evaluates each pair once (by its owner, see :mod:`taichigran.engine.forces`) and gives the
+partner exactly -F and the same torque vector, so momentum is conserved to round-off.
 """
 
 import taichi as ti

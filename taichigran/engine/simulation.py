@@ -6,7 +6,9 @@ One velocity-Verlet step (LAMMPS ``fix nve/sphere`` with ``gran/hooke/history`` 
 1. kick-drift: (final half kick of the previous step,) half kick, drift, rotation accumulators,
    rebuild check;
 2. forces, at the wall positions of t + dt, after the neighbour-list rebuild when one was
-   requested (binning, per-particle rows): pair contacts, gravity, walls.
+   requested (binning, per-particle rows, mirror slots), in two sweeps (see
+   :mod:`~taichigran.engine.forces`): the pair contacts each owner evaluates, then, per
+   particle, the shares pushed to it, gravity and the walls.
 
 ``step(n)`` ends with the final half kick, so between calls the state holds full-step
 velocities; the fused half kicks are still two separate additions, so any split of n steps into
@@ -14,12 +16,12 @@ calls gives bitwise the same trajectory. Two schedules run these operations:
 
 * on the CPU, ``_run_workers``: one kernel launch for all n steps. Its parallel loop has one
   body per thread ("worker"); each owns a contiguous slice of particles (re-split by work at
-  each neighbour-list rebuild) and the workers meet at spin barriers between the phases (two
-  per step). Launching a parallel Taichi loop costs ~0.1 ms on small machines (waking the
+  each neighbour-list rebuild) and the workers meet at spin barriers between the two force
+  sweeps; the second sweep goes on with the kicks and the drift of its particles. Launching a parallel Taichi loop costs ~0.1 ms on small machines (waking the
   thread pool), a tenth of a step of a 20,000-sphere box; this schedule pays it once per call
   instead of twice per step.
 * on a GPU (and on the CPU while ``force_hooks`` are set): two kernel launches per step,
-  ``_kick_drift`` and ``_forces``.
+  ``_kick_drift`` and ``_forces`` (the two sweeps as two loops).
 
 Both do the same arithmetic in the same order, whatever the number of workers, and give
 identical results.
