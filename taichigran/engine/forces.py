@@ -29,17 +29,14 @@ ContactParameters = ti.types.struct(
 
 @ti.func
 def has_bit(mask, k):
-    """Whether bit k of a slot mask is set (slots from 32 on have no bit: always true)."""
-    return k >= 32 or ((mask >> k) & 1) == 1
+    """Whether bit k of a wall history mask is set."""
+    return ((mask >> k) & 1) == 1
 
 
 @ti.func
 def with_bit(mask, k, value):
-    """mask with bit k set to `value` (slots from 32 on have no bit)."""
-    out = mask
-    if k < 32:
-        out = (mask | (1 << k)) if value else (mask & ~(1 << k))
-    return out
+    """mask with bit k set to `value`."""
+    return (mask | (1 << k)) if value else (mask & ~(1 << k))
 
 
 @ti.func
@@ -57,8 +54,6 @@ def owned_pair_forces(state: ti.template(), nlist: ti.template(), prm, i, dt, up
     tau = vec3(0.0)
     xi = state.position[i]
     ri = state.radius[i]
-    mask = nlist.sheared[i] if ti.static(tangential) else 0
-    new_mask = 0
     for k in range(nlist.first_owned[i], nlist.count[i]):  # the partners j > i
         j = nlist.partner[i, k]
         delta_x = xi - state.position[j]
@@ -70,21 +65,17 @@ def owned_pair_forces(state: ti.template(), nlist: ti.template(), prm, i, dt, up
             tor = vec3(0.0)
             s = vec3(0.0)
             if touching:
-                shear = ti.select(has_bit(mask, k), nlist.shear[i, k], vec3(0.0))
-                fc, tor, s = pair_contact(state, prm, i, j, delta_x, rsq, radsum, shear, dt,
+                fc, tor, s = pair_contact(state, prm, i, j, delta_x, rsq, radsum, nlist.shear[i, k], dt,
                                           update_history, tangential)
             tau -= ri * tor
             nlist.pushed_torque[j, nlist.mirror[i, k]] = tor
             nlist.shear[i, k] = s
-            new_mask = with_bit(new_mask, k, s.any())
         else:
             fc, _, _ = pair_contact(state, prm, i, j, delta_x, rsq, radsum, vec3(0.0), dt,
                                     update_history, tangential)
             fc = ti.select(touching, fc, vec3(0.0))
         f += fc
         nlist.shear[j, nlist.mirror[i, k]] = -fc
-    if ti.static(tangential):
-        nlist.sheared[i] = new_mask
     state.force[i] = f
     state.torque[i] = tau
 

@@ -13,10 +13,8 @@ inserts the new ones in order, so the history survives rebuilds and results depe
 thread scheduling nor on when rebuilds happen. The pair criterion is symmetric bitwise, so i lists j
 exactly when j lists i.
 
-``sheared[i]`` has bit k set where the owned slot's ``shear[i, k]`` may be nonzero (a clear bit
-means it is zero; slots from 32 on have no bit): the force loop reads histories only there. A
-rebuild recomputes the bits from the histories; code that writes nonzero histories from outside
-should request one.
+The owner rewrites the history of every owned slot at each force evaluation (zero for an open
+contact), so an owned slot's history is zero exactly when its contact is open.
 """
 
 import numpy as np
@@ -58,9 +56,8 @@ class NeighborList:
         fb.dense(ti.ij, (self.n, self.capacity)).place(self.pushed_torque)
         self.count = ti.field(ti.i32)
         self.first_owned = ti.field(ti.i32)
-        self.sheared = ti.field(ti.i32)
         self.x_ref = ti.Vector.field(3, ti.f64)
-        fb.dense(ti.i, self.n).place(self.count, self.first_owned, self.sheared, self.x_ref)
+        fb.dense(ti.i, self.n).place(self.count, self.first_owned, self.x_ref)
         self.cell_of = ti.field(ti.i32)
         self.cell_particles = ti.field(ti.i32)
         self.touching = ti.field(ti.i32)  # partners in contact at the last rebuild (a work estimate)
@@ -89,7 +86,6 @@ class NeighborList:
     def clear_history(self) -> None:
         self.shear.fill(0.0)
         self.pushed_torque.fill(0.0)
-        self.sheared.fill(0)
         self.count.fill(0)
         self.request_rebuild()
 
@@ -120,7 +116,6 @@ class NeighborList:
         for name in ("partner", "shear", "count", "x_ref", "flags"):
             dtype = np.int32 if name in ("partner", "count", "flags") else np.float64
             getattr(self, name).from_numpy(np.ascontiguousarray(arrays[name], dtype=dtype))
-        self.sheared.fill(-1)  # every slot may hold a history until the next rebuild
         self._find_all_mirrors()
 
     def destroy(self) -> None:
@@ -245,21 +240,17 @@ class NeighborList:
 
     @ti.func
     def _finish_row(self, state: ti.template(), i):
-        """first_owned[i], the history mask of the owned slots, x_ref and the touching count."""
+        """first_owned[i], x_ref and the touching count."""
         first = self.count[i]
-        sheared = 0
         touching = 0
         for k in range(self.count[i]):
             j = self.partner[i, k]
             if j > i:
                 first = ti.min(first, k)
-                if k < 32 and self.shear[i, k].any():
-                    sheared |= 1 << k
             d = state.position[i] - state.position[j]
             rs = state.radius[i] + state.radius[j]
             if d.dot(d) < rs * rs:
                 touching += 1
         self.first_owned[i] = first
-        self.sheared[i] = sheared
         self.touching[i] = touching
         self.x_ref[i] = state.position[i]

@@ -31,9 +31,9 @@ def bytes_per_particle(capacity: int) -> int:
     (position, velocity, angular velocity, force, torque, int omega: 6 vec3; orientation;
     radius, mass, int |omega|; wall shear 6 x vec3 and its mask) and the Verlet list (partner
     id, mirror slot, shear vec3 and pushed torque vec3 per slot; count, first owned slot,
-    history mask, reference position, cell index, cell order, touching partners)."""
+    reference position, cell index, cell order, touching partners)."""
     state = 8 * (6 * 3 + 4 + 3) + 8 * 6 * 3 + 4
-    neighbor_list = capacity * (4 + 4 + 24 + 24) + 4 + 4 + 4 + 24 + 4 + 4 + 4
+    neighbor_list = capacity * (4 + 4 + 24 + 24) + 4 + 4 + 24 + 4 + 4 + 4
     return state + neighbor_list
 
 

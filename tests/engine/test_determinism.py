@@ -88,7 +88,6 @@ def test_pair_slots_owner_history_and_pushes():
     nl = sim.nlist.to_numpy()
     mirror = sim.nlist.mirror.to_numpy()
     pushed_torque = sim.nlist.pushed_torque.to_numpy()
-    sheared = sim.nlist.sheared.to_numpy()
     s = sim.get_state()
     x, r, m = s["position"], s["radius"], s["mass"]
     cfg = sim.cfg
@@ -105,10 +104,8 @@ def test_pair_slots_owner_history_and_pushes():
             assert nl["partner"][j, mirror[i, k]] == i
             d = x[i] - x[j]
             touching = d @ d < (r[i] + r[j]) ** 2
-            if j > i:  # owned slot: history, bits
+            if j > i:  # owned slot: the history
                 if not touching:
-                    assert not nl["shear"][i, k].any()
-                if k < 32 and not (sheared[i] >> k) & 1:
                     assert not nl["shear"][i, k].any()
             elif not touching:  # pushed by j: nothing
                 assert not nl["shear"][i, k].any() and not pushed_torque[i, k].any()
@@ -123,7 +120,6 @@ def test_pair_slots_owner_history_and_pushes():
                 assert abs(tor @ n) <= 1e-9 * np.linalg.norm(tor) + 1e-30
                 pushes += 1
     assert pushes > sim.n  # a settled pile: ~2 contacts per particle pushed
-    assert np.any(sheared != 0)
     # the wall history masks: a bit is set exactly where the wall history is nonzero
     wall_sheared = sim.state.wall_sheared.to_numpy()
     wall_shear = sim.state.wall_shear.to_numpy()
