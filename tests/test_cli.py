@@ -12,7 +12,7 @@ import numpy as np
 import pytest
 
 from taichigran.cli import main
-from taichigran.io.h5md import TrajectoryReader
+from taichigran.io.h5md import TrajectoryReader, open_readonly
 
 TINY = """
 [particles]
@@ -221,7 +221,7 @@ def test_light_commands_skip_taichi(tmp_path):
 
 def _frames_on_disk(path):
     try:
-        with h5py.File(path, "r", locking=False) as f:
+        with open_readonly(path) as f:
             return f["particles/all/position/step"].shape[0]
     except (OSError, KeyError):
         return 0
@@ -239,7 +239,8 @@ def _wait_for(predicate, timeout):
 @pytest.mark.parametrize("sig", [signal.SIGINT, signal.SIGKILL], ids=["SIGINT", "SIGKILL"])
 def test_interrupt_or_kill_then_resume_matches_uninterrupted(tmp_path, capsys, sig):
     """SIGINT: checkpoint, exit 130. SIGKILL (a crash): the periodic checkpoint and the flushed
-    trajectory survive. Either way ``resume`` ends bitwise where an uninterrupted run ends."""
+    trajectory survive (and a resume while the run is alive is refused). Either way ``resume`` ends
+    bitwise where an uninterrupted run ends."""
     preset = write_tiny(tmp_path, duration=0.04, checkpoint_every=0.0 if sig == signal.SIGINT else 0.05)
     ref = tmp_path / "ref"
     assert main(["run", str(preset), "--out", str(ref), "--quiet"]) == 0
@@ -250,6 +251,9 @@ def test_interrupt_or_kill_then_resume_matches_uninterrupted(tmp_path, capsys, s
                             stdout=subprocess.PIPE, stderr=subprocess.PIPE, env=env)
     try:
         assert _wait_for(lambda: _frames_on_disk(out / "trajectory.h5") >= 4, 120), "shaking never got going"
+        if sig == signal.SIGKILL:  # while it runs, the directory is locked against a second writer
+            assert main(["resume", str(out), "--quiet"]) == 2
+            assert "in use by another taichigran process" in capsys.readouterr().err
         proc.send_signal(sig)
         _, err = proc.communicate(timeout=60)
     finally:

@@ -17,6 +17,13 @@ shaking time [s]. Every value dataset with a physical dimension has a ``unit`` a
 the H5MD units module prescribes (space-separated factors, signed powers: ``"m s-1"``, ``"m+2"``).
 Datasets are chunked, gzip-compressed and extendable; the file is flushed after every write.
 
+Crash safety: the writer works in HDF5's single-writer/multiple-reader (SWMR) mode, whose ordered
+flushes leave the file valid whatever instant the process dies at, so that everything flushed
+before a checkpoint survives a SIGKILL or a power cut. (Without SWMR a chunk rewritten after the last
+flush can destroy rows flushed long before.) While a run writes, and after it was killed, the file
+is marked "open for writing": :func:`open_readonly` (and so :class:`TrajectoryReader`) reads it
+anyway, ``taichigran resume`` repairs it, and other HDF5 tools need SWMR read mode or ``h5clear -s``.
+
 Reading, for the analysis and render code::
 
     with TrajectoryReader("runs/quick/trajectory.h5") as tr:
@@ -70,6 +77,8 @@ OBSERVABLE_UNITS = {
 MSD_QUANTITIES = ("translational", "translational_container", "rotational", "rotational_vector", "body_point")
 
 _COMPRESSION = dict(compression="gzip", compression_opts=4, shuffle=True)
+#: file format bounds: HDF5 1.10 is the oldest format with SWMR
+_LIBVER = ("v110", "latest")
 
 
 def _h5py():
@@ -142,7 +151,7 @@ class TrajectoryWriter:
             raise ValueError("radius and mass must be (N,) arrays")
         self.path = os.fspath(path)
         self.n_particles = n
-        f = h5py.File(self.path, "w", libver=("v108", "latest"))
+        f = h5py.File(self.path, "w", libver=_LIBVER)
         self._file = f
         try:
             h = f.create_group("h5md")
@@ -195,6 +204,7 @@ class TrajectoryWriter:
                 for key, value in table.items():
                     s.attrs[key] = _attr_value(value)
             f.flush()
+            f.swmr_mode = True  # every object exists now; from here on the file only grows
         except BaseException:
             f.close()
             raise
@@ -259,16 +269,30 @@ class TrajectoryWriter:
     def open_existing(cls, path, *, frames: int, observables: int) -> "TrajectoryWriter":
         """Reopen a trajectory written by this class and truncate it to ``frames`` frames and
         ``observables`` observable rows (the counts stored in a checkpoint): whatever was written
-        after that checkpoint is dropped and will be written again identically."""
+        after that checkpoint is dropped and will be written again identically.
+
+        A file still marked open by a writer that was killed, or one in a format older than SWMR,
+        is first rebuilt (:func:`rebuild`)."""
         h5py = _h5py()
         self = cls.__new__(cls)
         self.path = os.fspath(path)
+        if not os.path.exists(self.path):
+            raise InputError(f"trajectory not found: {self.path}")
         try:
-            self._file = h5py.File(self.path, "r+")
-        except FileNotFoundError:
-            raise InputError(f"trajectory not found: {self.path}") from None
+            f = h5py.File(self.path, "r+", libver=_LIBVER)
         except OSError as exc:
-            raise InputError(f"{self.path} is not a readable HDF5 file ({_short(exc)})") from None
+            if not _marked_open(exc):
+                raise InputError(f"{self.path} is not a readable HDF5 file, corrupt or truncated ({_short(exc)})") from None
+            f = None
+        if f is None or f.id.get_create_plist().get_version()[0] < 3:  # superblock v3: SWMR-capable
+            if f is not None:
+                f.close()
+            rebuild(self.path)
+            try:
+                f = h5py.File(self.path, "r+", libver=_LIBVER)
+            except OSError as exc:
+                raise InputError(f"{self.path} is not a writable HDF5 file ({_short(exc)})") from None
+        self._file = f
         try:
             self._bind()
         except KeyError:
@@ -282,7 +306,12 @@ class TrajectoryWriter:
                 f"{self.path} holds {have_f} frames and {have_o} observable rows, fewer than the checkpoint's "
                 f"{frames} and {observables}: it does not belong to this checkpoint"
             )
-        self._truncate(frames, observables)
+        try:
+            self._truncate(frames, observables)
+            self._file.swmr_mode = True
+        except (OSError, RuntimeError, ValueError) as exc:
+            self._file.close()
+            raise InputError(f"{self.path} is damaged: cannot truncate it to the checkpoint ({_short(exc)})") from None
         return self
 
     def _truncate(self, frames: int, observables: int):
@@ -392,6 +421,58 @@ def _short(exc: BaseException) -> str:
     return text[0] if text else type(exc).__name__
 
 
+def _marked_open(exc: OSError) -> bool:
+    """Whether HDF5 refused to open a file because its superblock marks it open for writing."""
+    return "already open for write" in str(exc)
+
+
+def open_readonly(path):
+    """Open an HDF5 file for reading without file locking; a file that a running (or killed) SWMR
+    writer marks open is opened in SWMR read mode. OSError when it cannot be opened."""
+    h5py = _h5py()
+    path = os.fspath(path)
+    try:
+        return h5py.File(path, "r", locking=False)
+    except OSError as exc:
+        if not _marked_open(exc):
+            raise
+    return h5py.File(path, "r", locking=False, swmr=True)
+
+
+def rebuild(path) -> None:
+    """Copy the trajectory ``path`` object by object (chunks, filters, attributes and hard links
+    kept) into a fresh SWMR-capable file and put that in its place atomically. This clears the
+    "open for writing" mark a killed writer leaves, and upgrades files older than SWMR. The
+    original is untouched if anything fails (InputError)."""
+    h5py = _h5py()
+    path = os.fspath(path)
+    tmp = path + ".rebuild"
+    try:
+        src = open_readonly(path)
+    except OSError as exc:
+        raise InputError(f"{path} is not a readable HDF5 file, corrupt or truncated ({_short(exc)})") from None
+    try:
+        with src, h5py.File(tmp, "w", libver=_LIBVER) as dst:
+            for key in src.attrs:
+                dst.attrs.create(key, src.attrs[key], dtype=src.attrs.get_id(key).dtype)
+            for name in src:
+                src.copy(src[name], dst, name=name)
+        fd = os.open(tmp, os.O_RDONLY)
+        try:
+            os.fsync(fd)
+        finally:
+            os.close(fd)
+        os.replace(tmp, path)
+    except (OSError, RuntimeError, KeyError) as exc:
+        if os.path.exists(tmp):
+            os.remove(tmp)
+        raise InputError(f"cannot rebuild {path} ({_short(exc)}); the file is left as it was") from None
+    except BaseException:
+        if os.path.exists(tmp):
+            os.remove(tmp)
+        raise
+
+
 # ==================================================================================================
 # reader
 # ==================================================================================================
@@ -458,12 +539,11 @@ class TrajectoryReader:
     path : str
         ``trajectory.h5`` or a run directory holding it.
 
-    The file stays open (read-only, without HDF5 file locking, so that a running simulation can be
-    inspected) until :meth:`close` or the end of a ``with`` block.
+    The file stays open (read-only, by :func:`open_readonly`, so that a running or killed simulation
+    can be inspected) until :meth:`close` or the end of a ``with`` block.
     """
 
     def __init__(self, path):
-        h5py = _h5py()
         path = os.fspath(path)
         if os.path.isdir(path):
             path = os.path.join(path, "trajectory.h5")
@@ -471,7 +551,7 @@ class TrajectoryReader:
         if not os.path.exists(path):
             raise InputError(f"trajectory not found: {path}")
         try:
-            self._file = h5py.File(path, "r", locking=False)
+            self._file = open_readonly(path)
         except OSError as exc:
             raise InputError(f"{path} is not a readable HDF5 file, corrupt or truncated ({_short(exc)})") from None
         try:
@@ -677,7 +757,7 @@ def _unit(ds):
 def file_is_readable(path) -> bool:
     """True when ``path`` opens as an HDF5 file (a cheap integrity check)."""
     try:
-        with _h5py().File(os.fspath(path), "r", locking=False):
+        with open_readonly(path):
             return True
     except OSError:
         return False
@@ -686,4 +766,5 @@ def file_is_readable(path) -> bool:
 __all__ = [
     "TrajectoryWriter", "TrajectoryReader", "Frame", "Series", "MSDResults",
     "FRAME_UNITS", "OBSERVABLE_UNITS", "MSD_QUANTITIES", "file_is_readable",
+    "open_readonly", "rebuild",
 ]

@@ -41,7 +41,7 @@ class InitialState:
 
 def resolve_source(path: str) -> tuple[str, str]:
     """(kind, file) of an ``initial.from`` path: kind is "trajectory" or "checkpoint"."""
-    import h5py
+    from ..io.h5md import open_readonly
 
     path = os.path.expanduser(path)
     if os.path.isdir(path):
@@ -53,7 +53,7 @@ def resolve_source(path: str) -> tuple[str, str]:
     if not os.path.exists(path):
         raise InputError(f"initial.from = {path}: no such run directory or file")
     try:
-        with h5py.File(path, "r", locking=False) as f:
+        with open_readonly(path) as f:
             if "h5md" in f:
                 return "trajectory", path
             if "engine" in f and "state" in f:

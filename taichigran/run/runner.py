@@ -49,7 +49,7 @@ EXIT_SIMULATION = 3
 EXIT_INTERRUPTED = 130
 
 #: the files a run writes in its directory (``--overwrite`` removes exactly these)
-RUN_FILES = ("config.toml", "log.txt", "trajectory.h5", "checkpoint.h5", "checkpoint.h5.tmp")
+RUN_FILES = ("config.toml", "log.txt", "trajectory.h5", "trajectory.h5.rebuild", "checkpoint.h5", "checkpoint.h5.tmp")
 RUN_FOLDERS = ("analysis",)
 
 
@@ -92,11 +92,43 @@ def check_output_dir(directory: str, overwrite: bool) -> None:
         raise InputError(f"cannot create output directory {directory}: {parent} is not writable")
 
 
-def prepare_output_dir(directory: str, overwrite: bool) -> None:
-    """Create ``directory`` (or, with ``overwrite``, remove the files of an earlier run in it) and
-    prove it writable. InputError on failure."""
+class RunDirectoryLock:
+    """An exclusive advisory lock (``flock``) on a run directory, held by the process that runs or
+    resumes it, so that a second ``run --overwrite`` or ``resume`` of a live run fails with an
+    InputError instead of writing into its files. The kernel drops the lock when the holder exits,
+    however it dies, so a killed run never leaves one behind. (No ``flock``, e.g. on Windows: no lock.)"""
+
+    def __init__(self, directory: str):
+        self._fd = None
+        try:
+            import fcntl
+        except ImportError:
+            return
+        fd = os.open(directory, os.O_RDONLY)
+        try:
+            fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
+        except OSError:
+            os.close(fd)
+            raise InputError(f"{directory} is in use by another taichigran process (a run or resume of it is still going)") from None
+        self._fd = fd
+
+    def release(self) -> None:
+        if self._fd is not None:
+            os.close(self._fd)  # closing the descriptor drops the flock
+            self._fd = None
+
+    __del__ = release
+
+
+def prepare_output_dir(directory: str, overwrite: bool) -> RunDirectoryLock:
+    """Create ``directory``, lock it (:class:`RunDirectoryLock`), with ``overwrite`` remove the files
+    of an earlier run in it, and prove it writable. Returns the lock; InputError on failure."""
     try:
         os.makedirs(directory, exist_ok=True)
+    except OSError as exc:
+        raise InputError(f"cannot create output directory {directory}: {exc.strerror or exc}") from None
+    lock = RunDirectoryLock(directory)
+    try:
         if overwrite:
             for name in RUN_FILES:
                 p = os.path.join(directory, name)
@@ -111,7 +143,9 @@ def prepare_output_dir(directory: str, overwrite: bool) -> None:
             fh.write("ok")
         os.remove(probe)
     except OSError as exc:
+        lock.release()
         raise InputError(f"cannot write to output directory {directory}: {exc.strerror or exc}") from None
+    return lock
 
 
 def load_run_config(directory: str) -> Config:
@@ -143,6 +177,7 @@ class Run:
         self.progress = progress if progress is not None else Progress(quiet=quiet)
         self.log = RunLog(os.path.join(directory, "log.txt"), echo=self.progress.echo)
         self.writer = None
+        self.lock = None  # the RunDirectoryLock, held until execute() ends
         self.msd = None
         self.operations: list = []
         self._observables_op = None
@@ -182,10 +217,15 @@ class Run:
         from ..engine.simulation import Simulation
 
         sim = Simulation(cfg)  # checks dt against the drawn particle sizes
-        prepare_output_dir(directory, overwrite)
-        with open(os.path.join(directory, "config.toml"), "w", encoding="utf-8") as fh:
-            fh.write(cfg.to_toml())
-        run = cls(cfg, directory, plan, sim, quiet=quiet, progress=progress)
+        lock = prepare_output_dir(directory, overwrite)
+        try:
+            with open(os.path.join(directory, "config.toml"), "w", encoding="utf-8") as fh:
+                fh.write(cfg.to_toml())
+            run = cls(cfg, directory, plan, sim, quiet=quiet, progress=progress)
+        except BaseException:
+            lock.release()
+            raise
+        run.lock = lock
         run._initial = initial
         run._fresh = True
         return run
@@ -193,13 +233,25 @@ class Run:
     @classmethod
     def resume(cls, directory, *, quiet: bool = False, progress=None) -> "Run":
         """Continue the run in ``directory`` from its checkpoint, bitwise as if never stopped.
-        InputError when the directory, its config, checkpoint or trajectory is missing or damaged."""
-        from ..io.checkpoint import load_checkpoint
-        from ..io.h5md import TrajectoryWriter
-
+        InputError when the directory, its config, checkpoint or trajectory is missing or damaged,
+        or when another process is using the directory."""
         directory = os.path.abspath(os.fspath(directory))
         if not os.path.isdir(directory):
             raise InputError(f"run directory not found: {directory}")
+        lock = RunDirectoryLock(directory)
+        try:
+            run = cls._resume_locked(directory, quiet=quiet, progress=progress)
+        except BaseException:
+            lock.release()
+            raise
+        run.lock = lock
+        return run
+
+    @classmethod
+    def _resume_locked(cls, directory, *, quiet, progress) -> "Run":
+        from ..io.checkpoint import load_checkpoint
+        from ..io.h5md import TrajectoryWriter
+
         if not os.path.exists(os.path.join(directory, "checkpoint.h5")):
             load_run_config(directory)  # a clearer message for a folder that is no run at all
             raise InputError(
@@ -308,6 +360,8 @@ class Run:
             close = getattr(self.sim, "close", None)
             if close is not None:
                 close()  # hand the engine's fields and compiled kernels back for reuse
+            if self.lock is not None:
+                self.lock.release()
 
     def _start(self) -> None:
         """Phases insert + settle (or initial.from), start of shaking, the events at step 0."""

@@ -1,6 +1,9 @@
 """TrajectoryWriter / TrajectoryReader on synthetic data: layout, units, round trip, damage."""
 
 import os
+import subprocess
+import sys
+import textwrap
 
 import h5py
 import numpy as np
@@ -127,6 +130,99 @@ def test_reopen_truncates_to_checkpoint_counts(tmp_path, rng):
         assert tr.observable("packing_fraction_bulk").value.shape == (3,)
     with pytest.raises(InputError, match="fewer than the checkpoint"):
         TrajectoryWriter.open_existing(path, frames=10, observables=3)
+
+
+_DYING_WRITER = textwrap.dedent("""
+    import os, sys
+    import numpy as np
+    from taichigran.config import Config
+    from taichigran.io.h5md import OBSERVABLE_UNITS, TrajectoryWriter
+    path, n = sys.argv[1], 7
+    rng = np.random.default_rng(5)
+    cfg = Config().replace({"particles.count": n, "box.size": [1e-3, 1e-3, 1e-3]})
+    w = TrajectoryWriter(path, radius=np.full(n, 7e-5), mass=np.full(n, 2.3e-9), config=cfg)
+    def frame(k):
+        return dict(position=rng.uniform(0, 1e-3, (n, 3)), velocity=rng.normal(size=(n, 3)),
+                    angular_velocity=rng.normal(size=(n, 3)), orientation=np.tile([1.0, 0, 0, 0], (n, 1)),
+                    box_edges=np.full(3, 1e-3), box_offset=np.array([0.0, 0.0, 1e-6 * k]))
+    for k in range(1, 301):                      # every write flushed (the "checkpointed" part)
+        w.write_observables(k, 1e-6 * k, {name: k + 0.5 * i for i, name in enumerate(OBSERVABLE_UNITS)})
+        if k % 50 == 0:
+            w.write_frame(k, 1e-6 * k, **frame(k))
+    w._file.flush = lambda: None                 # then appends that are never flushed, and death
+    for k in range(301, 401):
+        w.write_observables(k, 1e-6 * k, {name: -1.0 for name in OBSERVABLE_UNITS})
+        if k % 50 == 0:
+            w.write_frame(k, 1e-6 * k, **frame(k))
+    os._exit(0)
+""")
+
+
+def test_writer_that_dies_keeps_every_flushed_row(tmp_path):
+    """A writer killed with appends in its caches (here: never flushed, then os._exit, so that the
+    instant of death is reproducible) leaves a file that still holds every row flushed before. Before
+    the writer used SWMR, the rewritten observable chunk destroyed rows 1..300 (filter failure on
+    read). The reader opens the killed file; open_existing rebuilds it (hard links, units, chunk
+    filters kept), truncates it to the checkpoint counts, and it opens normally once closed."""
+    path = tmp_path / "t.h5"
+    p = subprocess.run([sys.executable, "-c", _DYING_WRITER, str(path)], capture_output=True, text=True, timeout=120)
+    assert p.returncode == 0, p.stderr
+    with pytest.raises(OSError):
+        h5py.File(path, "r", locking=False).close()  # marked open for writing by the dead process
+    with TrajectoryReader(path) as tr:
+        assert tr.n_frames >= 6 and len(tr.observables()["step"]) >= 300
+    w = TrajectoryWriter.open_existing(path, frames=6, observables=300)
+    w.close()
+    assert not os.path.exists(str(path) + ".rebuild")
+    with h5py.File(path, "r") as f:
+        p_ = f["particles/all"]
+        assert p_["velocity/step"] == p_["position/step"] and p_["box/offset/time"] == p_["position/time"]
+        assert p_["position/value"].compression == "gzip" and p_["velocity/value"].attrs["unit"] == "m s-1"
+    with TrajectoryReader(path) as tr:
+        obs = tr.observables()
+        k = np.arange(1, 301)
+        np.testing.assert_array_equal(obs["step"], k)
+        for i, name in enumerate(OBSERVABLE_UNITS):
+            np.testing.assert_array_equal(obs[name], k + 0.5 * i)
+        np.testing.assert_array_equal(tr.frame_steps, 50 * np.arange(1, 7))
+        np.testing.assert_array_equal(tr.read("box_offset")[:, 2], 1e-6 * (50 * np.arange(1, 7)))
+        assert tr.config().particles.count == N
+
+
+def test_reopen_upgrades_a_file_older_than_swmr(tmp_path, rng, monkeypatch):
+    """A trajectory in the HDF5 1.8 format without SWMR (as taichigran wrote before) is rebuilt in
+    the 1.10 format on reopening and then continues like any other."""
+    import taichigran.io.h5md as h5md
+
+    monkeypatch.setattr(h5md, "_LIBVER", ("v108", "latest"))
+    monkeypatch.setattr(h5py.File, "swmr_mode", property(lambda f: False, lambda f, on: None))
+    old = tmp_path / "old.h5"
+    _, data = _write(old, rng, frames=4)
+    monkeypatch.undo()
+    with h5py.File(old, "r") as f:
+        assert f.id.get_create_plist().get_version()[0] < 3
+    w = TrajectoryWriter.open_existing(old, frames=3, observables=2)
+    w.write_frame(99, 9e-6, **_frame(rng, 9))
+    w.close()
+    with h5py.File(old, "r") as f:
+        assert f.id.get_create_plist().get_version()[0] >= 3
+    with TrajectoryReader(old) as tr:
+        assert list(tr.frame_steps) == [0, 10, 20, 99]
+        for k in range(3):
+            np.testing.assert_array_equal(tr.frame(k).position, data[k]["position"])
+        np.testing.assert_array_equal(tr.msd().means["translational"], np.arange(6.0).reshape(2, 3))
+
+
+def test_reopening_a_corrupt_file_fails_and_leaves_it_alone(tmp_path, rng):
+    good = tmp_path / "good.h5"
+    _write(good, rng)
+    cut = tmp_path / "cut.h5"
+    data = good.read_bytes()[: os.path.getsize(good) // 2]
+    cut.write_bytes(data)
+    with pytest.raises(InputError) as err:
+        TrajectoryWriter.open_existing(cut, frames=1, observables=1)
+    assert "\n" not in str(err.value)
+    assert cut.read_bytes() == data and not os.path.exists(str(cut) + ".rebuild")
 
 
 def test_bad_files_give_one_line_input_errors(tmp_path, rng):

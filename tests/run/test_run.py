@@ -9,7 +9,7 @@ from taichigran.config import Config
 from taichigran.errors import InputError, SimulationError
 from taichigran.io.checkpoint import load_checkpoint
 from taichigran.io.h5md import TrajectoryReader
-from taichigran.run.runner import Run
+from taichigran.run.runner import Run, RunDirectoryLock
 
 from quaternions import rotation_matrix
 
@@ -60,6 +60,15 @@ def test_resume_equals_uninterrupted_bitwise(tmp_path):
     # the trajectory of the stopped run is readable and holds exactly what precedes the checkpoint
     with TrajectoryReader(tmp_path / "B") as tr:
         assert tr.n_frames == ck.writers["frames"] and tr.frame_steps[-1] <= stopped.step
+    # a directory another process holds (here: another lock of this one) is neither resumed nor overwritten
+    before = {p.name: p.stat().st_mtime_ns for p in (tmp_path / "B").iterdir()}
+    held = RunDirectoryLock(str(tmp_path / "B"))
+    with pytest.raises(InputError, match="in use by another taichigran process"):
+        Run.resume(tmp_path / "B", quiet=True)
+    with pytest.raises(InputError, match="in use by another taichigran process"):
+        Run.create(cfg, tmp_path / "B", overwrite=True, quiet=True)
+    held.release()
+    assert {p.name: p.stat().st_mtime_ns for p in (tmp_path / "B").iterdir()} == before
     done = Run.resume(tmp_path / "B", quiet=True).execute()
     assert done.status == "done" and done.step == 3000
     assert_same_trajectory(tmp_path / "A" / "trajectory.h5", tmp_path / "B" / "trajectory.h5")
