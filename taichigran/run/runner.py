@@ -96,7 +96,8 @@ class RunDirectoryLock:
     """An exclusive advisory lock (``flock``) on a run directory, held by the process that runs or
     resumes it, so that a second ``run --overwrite`` or ``resume`` of a live run fails with an
     InputError instead of writing into its files. The kernel drops the lock when the holder exits,
-    however it dies, so a killed run never leaves one behind. (No ``flock``, e.g. on Windows: no lock.)"""
+    however it dies, so a killed run never leaves one behind. (No ``flock``, on Windows or on a file
+    system that refuses it: no lock.)"""
 
     def __init__(self, directory: str):
         self._fd = None
@@ -104,12 +105,18 @@ class RunDirectoryLock:
             import fcntl
         except ImportError:
             return
-        fd = os.open(directory, os.O_RDONLY)
+        try:
+            fd = os.open(directory, os.O_RDONLY)
+        except OSError:  # unreadable: the writability checks give the message
+            return
         try:
             fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
-        except OSError:
+        except BlockingIOError:
             os.close(fd)
             raise InputError(f"{directory} is in use by another taichigran process (a run or resume of it is still going)") from None
+        except OSError:  # a file system without flock (some network mounts): go on unguarded
+            os.close(fd)
+            return
         self._fd = fd
 
     def release(self) -> None:
