@@ -5,6 +5,10 @@ dt = 1e-6 s, cached under ~/.cache/taichigran); larger N tile it side by side in
 copy keeps a radius from its walls, so the tiles do not overlap). The box is shaken at
 A = 3e-5 m, f = 100 Hz with dt = 1e-7 s, as in the paper, for xmu = 0 and 0.1 (pair and walls).
 Compilation and warm-up steps are timed separately from the measured steps.
+
+The Verlet skin is a performance setting (the trajectory is bitwise the same for every skin):
+taichigran runs with its default (0.03 d), LAMMPS with ``--lammps-skin`` (default 0.1 d, which
+ran LAMMPS at least as fast as 0.03 d here); both are printed.
 """
 
 import argparse
@@ -117,18 +121,19 @@ def time_engine(packing: dict, xmu: float, steps: int, warmup: int, arch: str, t
         "particle_steps_per_s": n * steps / elapsed,
         "simulated_s_per_hour": 3600.0 / (elapsed / steps) * cfg.run.dt,
         "schedule": f"{sim.workers} workers" if sim.workers else "per-step kernels", "backend": sim.device["backend"],
-        "bytes_per_particle": field_bytes(sim) / n, "rebuilds": sim.nlist.rebuilds,
+        "bytes_per_particle": field_bytes(sim) / n, "rebuilds": sim.nlist.rebuilds, "skin": cfg.skin,
         "contacts_per_particle": sim.coordination_number(), "state": state, "cfg": cfg,
     }
     sim.close()
     return result
 
 
-def time_lammps(engine_result: dict, steps: int, warmup: int, threads: int) -> dict:
-    """The same state (taken after our warm-up) run by LAMMPS with the OPENMP suffix."""
+def time_lammps(engine_result: dict, steps: int, warmup: int, threads: int, skin: float) -> dict:
+    """The same state (taken after our warm-up) run by LAMMPS with the OPENMP suffix and the
+    Verlet skin ``skin`` [m]."""
     from .io import lammps
 
-    cfg = engine_result["cfg"]
+    cfg = engine_result["cfg"].replace({"neighbor.skin": skin})
     s = engine_result["state"]
     r = lammps.run_lammps(s, cfg, steps, threads=max(1, threads), suffix="omp", warmup=warmup,
                           shaking_time=s["shaking_time"])
@@ -137,7 +142,7 @@ def time_lammps(engine_result: dict, steps: int, warmup: int, threads: int) -> d
         "engine": f"LAMMPS {r.get('version', '')}", "n": n, "xmu": engine_result["xmu"], "steps": steps,
         "seconds": r["seconds"], "ms_per_step": 1e3 * r["seconds_per_step"],
         "particle_steps_per_s": r["particle_steps_per_second"],
-        "simulated_s_per_hour": 3600.0 / r["seconds_per_step"] * cfg.run.dt,
+        "simulated_s_per_hour": 3600.0 / r["seconds_per_step"] * cfg.run.dt, "skin": skin,
     }
 
 
@@ -155,6 +160,8 @@ def register(subparsers) -> None:
     p.add_argument("--threads", type=int, default=0, help="CPU threads (0 = all cores)")
     p.add_argument("--xmu", default="0,0.1", help="comma-separated friction coefficients (default 0,0.1)")
     p.add_argument("--vs-lammps", action="store_true", help="run LAMMPS on the same state and print the ratio")
+    p.add_argument("--lammps-skin", type=float, default=0.1,
+                   help="LAMMPS' Verlet skin in particle diameters (default 0.1)")
     p.add_argument("--scaling", default="", help="comma-separated N for a scaling table, e.g. 2000,20000,80000,180000")
     p.add_argument("--json", default="", help="also write the results to this JSON file")
     p.set_defaults(func=main)
@@ -176,6 +183,8 @@ def main(args) -> int:
     scaling = _parse_list(args.scaling, int, "scaling")
     if args.n < 2 or args.steps < 1 or any(n < 2 for n in scaling):
         raise InputError("bench needs --n >= 2 and --steps >= 1")
+    if not args.lammps_skin > 0:
+        raise InputError(f"--lammps-skin must be > 0 (particle diameters), got {args.lammps_skin:g}")
     if args.vs_lammps:
         from .io import lammps
 
@@ -190,18 +199,21 @@ def main(args) -> int:
         ours = time_engine(packing, xmu, args.steps, args.warmup, args.arch, args.threads)
         row = dict(ours)
         if args.vs_lammps:
-            theirs = time_lammps(ours, args.steps, args.warmup, threads)
+            theirs = time_lammps(ours, args.steps, args.warmup, threads,
+                                 args.lammps_skin * ours["cfg"].particles.diameter)
             row["lammps"] = theirs
             row["ratio"] = theirs["ms_per_step"] / ours["ms_per_step"]
         rows.append(row)
 
     table = Table(title=f"taichigran bench: {platform.node()} · {os.cpu_count()} cores · {threads} threads · arch {args.arch}")
-    for col in ("engine", "N", "xmu", "ms/step", "particle-steps/s", "sim s / wall h", "compile+setup s"):
+    for col in ("engine", "N", "xmu", "skin/d", "ms/step", "particle-steps/s", "sim s / wall h", "compile+setup s"):
         table.add_column(col, justify="right")
     if args.vs_lammps:
         table.add_column("speed-up", justify="right")
     for row in rows:
-        cells = [f"taichigran ({row['schedule']})", str(row["n"]), f"{row['xmu']:g}", f"{row['ms_per_step']:.3f}",
+        d = row["cfg"].particles.diameter
+        cells = [f"taichigran ({row['schedule']})", str(row["n"]), f"{row['xmu']:g}", f"{row['skin'] / d:.2g}",
+                 f"{row['ms_per_step']:.3f}",
                  f"{row['particle_steps_per_s']:.3g}", f"{row['simulated_s_per_hour']:.3g}",
                  f"{row['compile_and_setup_s']:.1f}"]
         if args.vs_lammps:
@@ -209,7 +221,7 @@ def main(args) -> int:
         table.add_row(*cells)
         if args.vs_lammps:
             lam = row["lammps"]
-            table.add_row(lam["engine"], str(lam["n"]), f"{lam['xmu']:g}", f"{lam['ms_per_step']:.3f}",
+            table.add_row(lam["engine"], str(lam["n"]), f"{lam['xmu']:g}", f"{lam['skin'] / d:.2g}", f"{lam['ms_per_step']:.3f}",
                           f"{lam['particle_steps_per_s']:.3g}", f"{lam['simulated_s_per_hour']:.3g}", "", "")
     console.print(table)
     console.print(f"fields: {rows[0]['bytes_per_particle']:.0f} bytes/particle; "

@@ -25,6 +25,9 @@ except ModuleNotFoundError:  # Python 3.10
 
 from .errors import InputError
 
+#: default Verlet skin [particle diameters] (neighbor.skin = 0); measured fastest for the paper's beds
+DEFAULT_SKIN = 0.03
+
 
 @dataclass
 class Particles:
@@ -105,8 +108,9 @@ class Settle:
 
 @dataclass
 class Neighbor:
-    """skin [m] of the Verlet list (0 = 0.1 d); the list is rebuilt when a particle has moved
-    more than skin/2 since the last build."""
+    """skin [m] of the Verlet list (0 = the default, 0.03 d); the list is rebuilt when a particle
+    has moved more than skin/2 since the last build. A performance setting only: the trajectory is
+    bitwise the same for every skin."""
 
     skin: float = 0.0
 
@@ -196,7 +200,7 @@ class Config:
     @property
     def skin(self) -> float:
         """Verlet skin [m]."""
-        return self.neighbor.skin if self.neighbor.skin > 0 else 0.1 * self.particles.diameter
+        return self.neighbor.skin if self.neighbor.skin > 0 else DEFAULT_SKIN * self.particles.diameter
 
     @property
     def gamma(self) -> float:

@@ -6,7 +6,8 @@ the row of its k-th partner). The pair's *owner* is its particle of the lower in
 slot holds the contact's shear history in ``shear``; the other slot receives what the owner
 pushes at each force evaluation (the partner's force in ``shear``, the torque vector in
 ``pushed_torque``; see :mod:`taichigran.engine.forces`). The list is rebuilt when a particle has
-moved more than skin/2 since the last build. Rows are sorted by partner index: the partners
+moved more than skin/2 since the last build, relative to the container (whose motion moves the
+whole bed without changing any pair distance). Rows are sorted by partner index: the partners
 j < i come first, the owned ones from ``first_owned[i]`` on, and the contacts are summed in that
 order whenever the list was built. A rebuild keeps the surviving partners with their history and
 inserts the new ones in order, so the history survives rebuilds and results depend neither on
@@ -68,6 +69,8 @@ class NeighborList:
         # flags: [0] rebuild requested, [1] overflow seen, [2] rebuilds done, [3] particles to rebuild
         self.flags = ti.field(ti.i32)
         fb.dense(ti.i, 4).place(self.flags)
+        self.ref_offset = ti.field(ti.f64)  # the container's z offset [m] at the last build
+        fb.dense(ti.i, 1).place(self.ref_offset)
         self._tree = fb.finalize()
         self.request_rebuild()
 
@@ -117,6 +120,7 @@ class NeighborList:
             dtype = np.int32 if name in ("partner", "count", "flags") else np.float64
             getattr(self, name).from_numpy(np.ascontiguousarray(arrays[name], dtype=dtype))
         self._find_all_mirrors()
+        self.request_rebuild()  # fresh reference positions and container offset (results do not change)
 
     def destroy(self) -> None:
         if self._tree is not None:
@@ -125,9 +129,13 @@ class NeighborList:
 
     # ---- Taichi side -----------------------------------------------------------------------
     @ti.func
-    def mark_if_moved(self, state: ti.template(), i):
-        """Request a rebuild when particle i moved more than skin/2 since the last build."""
+    def mark_if_moved(self, state: ti.template(), i, offset):
+        """Request a rebuild when particle i moved more than skin/2 since the last build, relative
+        to the container (offset: its z offset now [m]). Any displacement u common to all particles
+        may be subtracted: |dx_i - u| < skin/2 for every i gives |dx_i - dx_j| < skin for every pair,
+        so no pair left out of the list can touch."""
         d = state.position[i] - self.x_ref[i]
+        d[2] -= offset - self.ref_offset[0]
         if d.dot(d) > 0.25 * self.skin * self.skin:
             self.flags[0] = 1
 

@@ -160,13 +160,15 @@ class _Engine:
             self.nlist.rebuild_particle(self.state, i)
         for i in range(self.nlist.flags[3]):
             self.nlist.find_mirrors(i)
-        self._finish_rebuild()
+        self._finish_rebuild(self.walls[0][2])
 
     @ti.func
-    def _finish_rebuild(self):
+    def _finish_rebuild(self, offset):
+        """Close a rebuild; offset: the container's z offset [m] now."""
         if self.nlist.flags[0]:
             self.nlist.flags[0] = 0
             self.nlist.flags[2] = self.nlist.flags[2] + 1
+            self.nlist.ref_offset[0] = offset
 
     @ti.func
     def _final_kick_particle(self, i):
@@ -174,13 +176,13 @@ class _Engine:
         half_kick(self.state, i, dtfm, dtirotate)
 
     @ti.func
-    def _kick_drift_particle(self, i, finish_previous):
+    def _kick_drift_particle(self, i, finish_previous, offset):
         dtfm, dtirotate = kick_factors(self.state, i, 0.5 * self.scalars[0])
         if finish_previous:
             half_kick(self.state, i, dtfm, dtirotate)
         half_kick(self.state, i, dtfm, dtirotate)
         drift(self.state, i, self.scalars[0])
-        self.nlist.mark_if_moved(self.state, i)
+        self.nlist.mark_if_moved(self.state, i, offset)
 
     @ti.func
     def _owned_forces_particle(self, i, update_history, pt: ti.template()):
@@ -194,7 +196,7 @@ class _Engine:
     @ti.kernel
     def _kick_drift(self, finish_previous: ti.i32):
         for i in range(self.n):
-            self._kick_drift_particle(i, finish_previous)
+            self._kick_drift_particle(i, finish_previous, self.walls[0][2])
 
     @ti.kernel
     def _forces(self, update_history: ti.i32, advance: ti.i32, pt: ti.template(), wt: ti.template()):
@@ -275,7 +277,7 @@ class _Engine:
             begin = ti.atomic_or(self.bounds[w], 0)
             end = ti.atomic_or(self.bounds[w + 1], 0)
             for i in range(begin, end):
-                self._kick_drift_particle(i, 0)
+                self._kick_drift_particle(i, 0, self.walls[0][2])
             passed = self._barrier(passed, n_workers)
             for s in range(n_steps):
                 if self.scalars[2] > 0:
@@ -291,7 +293,7 @@ class _Engine:
                     for i in range(begin, end):
                         self.nlist.find_mirrors(i)
                     if w == 0:
-                        self._finish_rebuild()
+                        self._finish_rebuild(lo[2])
                         self._split_by_work(n_workers)
                     passed = self._barrier(passed, n_workers)
                     begin = ti.atomic_or(self.bounds[w], 0)
@@ -305,7 +307,7 @@ class _Engine:
                     if last:
                         self._final_kick_particle(i)
                     else:
-                        self._kick_drift_particle(i, 1)
+                        self._kick_drift_particle(i, 1, lo[2])
                 passed = self._barrier(passed, n_workers)
             if w == 0:
                 self.clock[0] = steps
@@ -703,17 +705,53 @@ class Simulation:
         )
         return ck
 
+    def _repack_rows(self, neighbors: dict, position, radius) -> dict:
+        """Verlet rows of a checkpoint written with another skin (or list capacity), fitted to this
+        list: the partners within this list's cutoff r_i + r_j + skin keep their slots' history, in
+        order, the others (never touching, so with no history) are dropped; a rebuild follows.
+        Results do not depend on which non-touching pairs are listed, so the continuation stays
+        bitwise the same."""
+        partner = np.asarray(neighbors["partner"], dtype=np.int64)
+        shear = np.asarray(neighbors["shear"], dtype=np.float64)
+        count = np.asarray(neighbors["count"], dtype=np.int64)
+        if partner.ndim != 2 or partner.shape[0] != self.n or shear.shape[:2] != partner.shape:
+            raise InputError("checkpoint neighbour lists do not match this configuration (particle count differs)")
+        slots = np.arange(partner.shape[1])[None, :]
+        listed = slots < count[:, None]
+        j = np.where(listed, partner, 0)
+        d = position[:, None, :] - position[j]
+        cut = radius[:, None] + radius[j] + self.nlist.skin
+        keep = listed & ((d * d).sum(axis=2) < cut * cut)
+        new_count = keep.sum(axis=1)
+        if new_count.max(initial=0) > self.nlist.capacity:
+            raise InputError("checkpoint neighbour lists do not fit this configuration's list capacity")
+        order = np.argsort(~keep, axis=1, kind="stable")[:, : self.nlist.capacity]
+        out = dict(neighbors)
+        out["partner"] = np.take_along_axis(partner, order, axis=1)
+        out["shear"] = np.take_along_axis(shear, order[:, :, None], axis=1)
+        width = out["partner"].shape[1]
+        if width < self.nlist.capacity:  # a narrower checkpoint: pad with empty slots
+            pad = self.nlist.capacity - width
+            out["partner"] = np.pad(out["partner"], ((0, 0), (0, pad)))
+            out["shear"] = np.pad(out["shear"], ((0, 0), (0, pad), (0, 0)))
+        out["count"] = new_count
+        flags = np.array(neighbors["flags"], dtype=np.int64)
+        flags[0] = 1  # rebuild at the next force evaluation
+        out["flags"] = flags
+        return out
+
     def set_checkpoint(self, ck: dict) -> None:
         """Restore a :meth:`get_checkpoint` dict (same particle count)."""
         if int(ck["n"]) != self.n:
             raise InputError(f"checkpoint holds {int(ck['n'])} particles, the config {self.n}")
-        if ck["neighbors/partner"].shape != (self.n, self.nlist.capacity):
-            raise InputError("checkpoint neighbour lists do not match this configuration (skin or sizes differ)")
+        neighbors = {k.split("/", 1)[1]: v for k, v in ck.items() if k.startswith("neighbors/")}
+        if neighbors["partner"].shape != (self.n, self.nlist.capacity):
+            neighbors = self._repack_rows(neighbors, ck["state/position"], ck["state/radius"])
         self.state.load({k.split("/", 1)[1]: v for k, v in ck.items()
                          if k.startswith("state/") and k != "state/wall_shear"})
         self.state.wall_shear.from_numpy(np.ascontiguousarray(ck["state/wall_shear"]))
         self.state.wall_sheared.fill(-1)  # any wall may hold a history until the next force evaluation
-        self.nlist.load({k.split("/", 1)[1]: v for k, v in ck.items() if k.startswith("neighbors/")})
+        self.nlist.load(neighbors)
         self.step_count = int(ck["step_count"])
         self.shaking_steps = int(ck["shaking_steps"])
         self.shaking = bool(int(ck["shaking"]))

@@ -78,6 +78,31 @@ def test_history_survives_forced_rebuilds():
     assert not np.array_equal(ref.get_state()["position"], amnesic.get_state()["position"])
 
 
+def test_trajectory_does_not_depend_on_the_skin_and_checkpoints_move_between_skins():
+    """The skin only decides which non-touching pairs are listed: the trajectory is bitwise the
+    same for every skin, and a checkpoint written with one skin (another list capacity) continues
+    bitwise under another, its contact histories kept."""
+    d = frictional_pile().cfg.particles.diameter
+    skins = (0.1 * d, 0.03 * d)
+    ref = frictional_pile(**{"neighbor.skin": skins[0]})
+    ref.step(2000)
+    assert np.abs(ref.nlist.shear.to_numpy()).max() > 0  # histories to carry over
+    ref.step(2000)
+    other = frictional_pile(**{"neighbor.skin": skins[1]})
+    assert other.nlist.capacity < ref.nlist.capacity
+    other.step(4000)
+    assert other.nlist.rebuilds > ref.nlist.rebuilds
+    assert np.array_equal(ref.get_state()["position"], other.get_state()["position"])
+    for a, b in (skins, skins[::-1]):
+        first = frictional_pile(**{"neighbor.skin": a})
+        first.step(2000)
+        moved = frictional_pile(**{"neighbor.skin": b})
+        moved.set_checkpoint(first.get_checkpoint())
+        moved.step(2000)
+        for name in ("position", "angular_velocity"):
+            assert np.array_equal(ref.get_state()[name], moved.get_state()[name]), (a, b, name)
+
+
 def test_pair_slots_owner_history_and_pushes():
     """Each pair is evaluated once, by its owner (the lower index): the owner's slot holds the
     history (cleared when the contact opens), the partner's slot the force and torque vector
