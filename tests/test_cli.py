@@ -274,6 +274,8 @@ def test_interrupt_or_kill_then_resume_matches_uninterrupted(tmp_path, capsys, s
     else:
         assert proc.returncode == -signal.SIGKILL
     assert main(["resume", str(out), "--quiet"]) == 0
+    if sig == signal.SIGKILL:
+        assert "was left open by a writer that was killed: rebuilt" in (out / "log.txt").read_text()
     with h5py.File(ref / "trajectory.h5") as a, h5py.File(out / "trajectory.h5") as b:
         for name in ("position", "velocity", "angular_velocity", "orientation"):
             assert np.array_equal(a[f"particles/all/{name}/value"][...], b[f"particles/all/{name}/value"][...])

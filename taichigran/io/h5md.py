@@ -284,7 +284,10 @@ class TrajectoryWriter:
             if not _marked_open(exc):
                 raise InputError(f"{self.path} is not a readable HDF5 file, corrupt or truncated ({_short(exc)})") from None
             f = None
+        #: why the file was rebuilt before reopening ("" when it was not)
+        self.rebuilt = ""
         if f is None or f.id.get_create_plist().get_version()[0] < 3:  # superblock v3: SWMR-capable
+            self.rebuilt = "left open by a writer that was killed" if f is None else "older than SWMR"
             if f is not None:
                 f.close()
             rebuild(self.path)

@@ -289,6 +289,8 @@ class Run:
             run.writer = TrajectoryWriter.open_existing(
                 run.trajectory_path, frames=int(ck.writers["frames"]), observables=int(ck.writers["observables"])
             )
+            if run.writer.rebuilt:
+                run.log(f"trajectory.h5 was {run.writer.rebuilt}: rebuilt (copied object by object) before resuming")
             run._build_operations(radius=ck.state["radius"])
             if run.msd is not None:
                 if ck.msd is None:
