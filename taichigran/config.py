@@ -109,8 +109,8 @@ class Settle:
 @dataclass
 class Neighbor:
     """skin [m] of the Verlet list (0 = the default, 0.03 d); the list is rebuilt when a particle
-    has moved more than skin/2 since the last build. A performance setting only: the trajectory is
-    bitwise the same for every skin."""
+    has moved more than skin/2 relative to the container since the last build. A performance
+    setting only: the trajectory is bitwise the same for every skin."""
 
     skin: float = 0.0
 
