@@ -67,20 +67,21 @@ def hooke_history(
         s = shear
         if update_history:
             s += v_tr * dt
-        # LAMMPS tests |s| != 0 with shrmag = sqrt(s . s): the same as s . s != 0
-        shear_sq = s[0] * s[0] + s[1] * s[1] + s[2] * s[2]
+        s_unprojected = s  # LAMMPS tests shrmag = |s| != 0 before the projection
         # project the history onto the tangent plane: s -= (s . n) n
         rsht = (s[0] * delta_x[0] + s[1] * delta_x[1] + s[2] * delta_x[2]) * rsqinv
         if update_history:
             s -= rsht * delta_x
-        # F_t = -(kt s + m_eff gamma_t v_tr)
+        # F_t = -(kt s + m_eff gamma_t v_tr)  (written (-kt) s - damp_t: the same bits)
         damp_t = m_eff * gamma_t * v_tr
-        f_t = -(kt * s + damp_t)
-        fs = ti.sqrt(f_t[0] * f_t[0] + f_t[1] * f_t[1] + f_t[2] * f_t[2])
-        # Coulomb limit Fn_lim = xmu |kn delta - m_eff gamma_n (v_r . n)|
+        f_t = (-kt) * s - damp_t
+        fs_sq = f_t[0] * f_t[0] + f_t[1] * f_t[1] + f_t[2] * f_t[2]
+        # Coulomb limit Fn_lim = xmu |kn delta - m_eff gamma_n (v_r . n)|; |F_t| > Fn_lim is
+        # tested on the squares, so that the square root is taken only for sliding contacts
         fn = xmu * ti.abs(ccel * r)
-        if fs > fn:
-            if shear_sq != 0.0:
+        if fs_sq > fn * fn:
+            fs = ti.sqrt(fs_sq)
+            if s_unprojected.dot(s_unprojected) != 0.0:
                 s = (fn / fs) * (s + damp_t / kt) - damp_t / kt
                 f_t *= fn / fs
             else:

@@ -6,10 +6,10 @@ slots). The evaluation is split in two sweeps so that no particle's force is wri
 threads:
 
 1. ``owned_pair_forces`` (owner i): the contacts with the partners j > i. It sums i's side,
-   keeps the shear history in i's slot and *pushes* j's side, the force -F and the torque vector
-   tor (zero when the spheres do not touch), into j's slot of the pair (``shear`` and
-   ``pushed_torque`` there).
-2. ``complete_force`` (each i): adds the contributions pushed to it (in slot order), gravity
+   keeps the shear history in i's slot and *pushes* the force F on i and the torque vector tor
+   (zero when the spheres do not touch) into j's slot of the pair (``shear`` and
+   ``pushed_torque`` there); j's side is -F and -r_j tor.
+2. ``complete_force`` (each i): subtracts the contributions pushed to it (in slot order), gravity
    m g along -z, then the six walls, in the order LAMMPS adds them (pairs, gravity, walls).
 """
 
@@ -44,7 +44,7 @@ def owned_pair_forces(state: ti.template(), nlist: ti.template(), prm, i, dt, up
                       tangential: ti.template()):
     """Sweep 1 for particle i: the contacts with its partners j > i, each evaluated once.
 
-    Writes i's side to force[i], torque[i] [N, N m]; pushes j's side into j's slot of the pair
+    Writes i's side to force[i], torque[i] [N, N m]; pushes F and tor into j's slot of the pair
     (zero for an open contact); advances the histories in i's slots (an open contact's history
     is forgotten: zero). Without friction every listed pair is evaluated and the result masked
     by whether the spheres touch: the loop then has no branch that depends on the contacts, and
@@ -54,6 +54,9 @@ def owned_pair_forces(state: ti.template(), nlist: ti.template(), prm, i, dt, up
     tau = vec3(0.0)
     xi = state.position[i]
     ri = state.radius[i]
+    mi = state.mass[i]
+    vi = state.velocity[i]
+    omega_ri = ri * state.angular_velocity[i]
     for k in range(nlist.first_owned[i], nlist.count[i]):  # the partners j > i
         j = nlist.partner[i, k]
         delta_x = xi - state.position[j]
@@ -65,41 +68,41 @@ def owned_pair_forces(state: ti.template(), nlist: ti.template(), prm, i, dt, up
             tor = vec3(0.0)
             s = vec3(0.0)
             if touching:
-                fc, tor, s = pair_contact(state, prm, i, j, delta_x, rsq, radsum, nlist.shear[i, k], dt,
-                                          update_history, tangential)
+                fc, tor, s = pair_contact(state, prm, mi, vi, omega_ri, j, delta_x, rsq, radsum, nlist.shear[i, k],
+                                          dt, update_history, tangential)
             tau -= ri * tor
             nlist.pushed_torque[j, nlist.mirror[i, k]] = tor
             nlist.shear[i, k] = s
         else:
-            fc, _, _ = pair_contact(state, prm, i, j, delta_x, rsq, radsum, vec3(0.0), dt,
+            fc, _, _ = pair_contact(state, prm, mi, vi, omega_ri, j, delta_x, rsq, radsum, vec3(0.0), dt,
                                     update_history, tangential)
             fc = ti.select(touching, fc, vec3(0.0))
         f += fc
-        nlist.shear[j, nlist.mirror[i, k]] = -fc
+        nlist.shear[j, nlist.mirror[i, k]] = fc
     state.force[i] = f
     state.torque[i] = tau
 
 
 @ti.func
-def pair_contact(state: ti.template(), prm, i, j, delta_x, rsq, radsum, shear, dt, update_history,
-                 tangential: ti.template()):
-    """hooke_history for the pair (i, j): (F_i [N], tor [N], new shear [m])."""
-    mi = state.mass[i]
+def pair_contact(state: ti.template(), prm, mi, vi, omega_ri, j, delta_x, rsq, radsum, shear, dt,
+                 update_history, tangential: ti.template()):
+    """hooke_history for the pair (i, j): (F_i [N], tor [N], new shear [m]). mi [kg], vi [m/s],
+    omega_ri = r_i omega_i [m/s]: particle i's, read once for all its contacts."""
     mj = state.mass[j]
     m_eff = mi * mj / (mi + mj)
-    v_rel = state.velocity[i] - state.velocity[j]
-    r_omega = state.radius[i] * state.angular_velocity[i] + state.radius[j] * state.angular_velocity[j]
+    v_rel = vi - state.velocity[j]
+    r_omega = omega_ri + state.radius[j] * state.angular_velocity[j]
     return hooke_history(delta_x, rsq, radsum, v_rel, r_omega, m_eff, prm.kn, prm.kt, prm.gamma_n,
                          prm.gamma_t, prm.xmu, shear, dt, update_history, tangential)
 
 
 @ti.func
 def pushed_pair_forces(state: ti.template(), nlist: ti.template(), i, f, tau, tangential: ti.template()):
-    """f, tau plus the contributions pushed to i by the owners (j < i) of its pairs, in slot
-    order: -F of the owner's side, and -r_i tor (zero for open contacts)."""
+    """f, tau plus i's side of the pairs owned by its partners j < i, in slot order: f - F and
+    tau - r_i tor with the F and tor the owner pushed (zero for open contacts)."""
     ri = state.radius[i]
     for k in range(nlist.first_owned[i]):  # the partners j < i
-        f += nlist.shear[i, k]
+        f -= nlist.shear[i, k]
         if ti.static(tangential):
             tau -= ri * nlist.pushed_torque[i, k]
     return f, tau

@@ -41,8 +41,8 @@ def quaternion_rotate(q, omega, dt):
         c = 0.0
         s = 0.0  # sin(h) / |omega|
         if h2 < 1e-4:  # Taylor to h^4: the error h^6/720 is below 1e-15
-            c = 1.0 - 0.5 * h2 + h2 * h2 / 24.0
-            s = 0.5 * dt * (1.0 - h2 / 6.0 + h2 * h2 / 120.0)
+            c = 1.0 - 0.5 * h2 + h2 * h2 * (1.0 / 24.0)
+            s = 0.5 * dt * (1.0 - h2 * (1.0 / 6.0) + h2 * h2 * (1.0 / 120.0))
         else:
             wmag = ti.sqrt(w2)
             c = ti.cos(0.5 * wmag * dt)
@@ -55,7 +55,12 @@ def quaternion_rotate(q, omega, dt):
             a[0] * q[2] - a[1] * q[3] + a[2] * q[0] + a[3] * q[1],
             a[0] * q[3] + a[1] * q[2] - a[2] * q[1] + a[3] * q[0],
         )
-        out = out * (1.0 / out.norm())
+        # renormalize: q / |q| is 1.5 - |q|^2 / 2 to O((|q|^2 - 1)^2), i.e. exactly, near 1
+        n2 = out.dot(out)
+        if ti.abs(n2 - 1.0) < 1e-8:
+            out = out * (0.5 * (3.0 - n2))
+        else:
+            out = out * (1.0 / ti.sqrt(n2))
     return out
 
 

@@ -4,8 +4,8 @@ Each particle i keeps up to ``capacity`` partners j with |x_i - x_j| < r_i + r_j
 its own row of ``partner`` (the pair appears in both rows; ``mirror[i, k]`` is the slot of i in
 the row of its k-th partner). The pair's *owner* is its particle of the lower index: the owner's
 slot holds the contact's shear history in ``shear``; the other slot receives what the owner
-pushes at each force evaluation (the partner's force in ``shear``, the torque vector in
-``pushed_torque``; see :mod:`taichigran.engine.forces`). The list is rebuilt when a particle has
+pushes at each force evaluation (the owner's force in ``shear``, the partner's being its
+opposite, and the torque vector in ``pushed_torque``; see :mod:`taichigran.engine.forces`). The list is rebuilt when a particle has
 moved more than skin/2 since the last build, relative to the container (whose motion moves the
 whole bed without changing any pair distance). Rows are sorted by partner index: the partners
 j < i come first, the owned ones from ``first_owned[i]`` on, and the contacts are summed in that

@@ -105,8 +105,8 @@ def test_trajectory_does_not_depend_on_the_skin_and_checkpoints_move_between_ski
 
 def test_pair_slots_owner_history_and_pushes():
     """Each pair is evaluated once, by its owner (the lower index): the owner's slot holds the
-    history (cleared when the contact opens), the partner's slot the force and torque vector
-    pushed to it (zero for an open contact); rows are sorted by partner index."""
+    history (cleared when the contact opens), the partner's slot the owner's force and the torque
+    vector (zero for an open contact), which the partner subtracts; rows are sorted by partner index."""
     sim = frictional_pile()
     sim.settle()
     sim.step(2000)
@@ -134,13 +134,13 @@ def test_pair_slots_owner_history_and_pushes():
                     assert not nl["shear"][i, k].any()
             elif not touching:  # pushed by j: nothing
                 assert not nl["shear"][i, k].any() and not pushed_torque[i, k].any()
-            else:  # pushed by j: the normal part of the force on i
+            else:  # pushed by j: the force on j, -(the force on i), whose normal part is -f_n n
                 dist = np.sqrt(d @ d)
                 n = d / dist
                 meff = m[i] * m[j] / (m[i] + m[j])
                 vn = (v_half[i] - v_half[j]) @ n
                 f_n = cfg.contact.kn * (r[i] + r[j] - dist) - meff * cfg.contact.gamma_n * vn
-                assert nl["shear"][i, k] @ n == pytest.approx(f_n, rel=1e-9, abs=1e-12 * abs(f_n) + 1e-18)
+                assert -nl["shear"][i, k] @ n == pytest.approx(f_n, rel=1e-9, abs=1e-12 * abs(f_n) + 1e-18)
                 tor = pushed_torque[i, k]  # (del x F_t) / r: perpendicular to the normal
                 assert abs(tor @ n) <= 1e-9 * np.linalg.norm(tor) + 1e-30
                 pushes += 1
