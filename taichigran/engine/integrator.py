@@ -55,7 +55,7 @@ def quaternion_rotate(q, omega, dt):
             a[0] * q[2] - a[1] * q[3] + a[2] * q[0] + a[3] * q[1],
             a[0] * q[3] + a[1] * q[2] - a[2] * q[1] + a[3] * q[0],
         )
-        # renormalize: q / |q| is 1.5 - |q|^2 / 2 to O((|q|^2 - 1)^2), i.e. exactly, near 1
+        # renormalize: 1 / |q| = (3 - |q|^2) / 2 + O((|q|^2 - 1)^2), exact to round-off near |q| = 1
         n2 = out.dot(out)
         if ti.abs(n2 - 1.0) < 1e-8:
             out = out * (0.5 * (3.0 - n2))

@@ -5,9 +5,9 @@ its own row of ``partner`` (the pair appears in both rows; ``mirror[i, k]`` is t
 the row of its k-th partner). The pair's *owner* is its particle of the lower index: the owner's
 slot holds the contact's shear history in ``shear``; the other slot receives what the owner
 pushes at each force evaluation (the owner's force in ``shear``, the partner's being its
-opposite, and the torque vector in ``pushed_torque``; see :mod:`taichigran.engine.forces`). The list is rebuilt when a particle has
-moved more than skin/2 since the last build, relative to the container (whose motion moves the
-whole bed without changing any pair distance). Rows are sorted by partner index: the partners
+opposite, and the torque vector in ``pushed_torque``; see :mod:`taichigran.engine.forces`). The
+list is rebuilt when a particle has moved more than skin/2 since the last build, relative to the
+container (whose motion moves the whole bed without changing any pair distance). Rows are sorted by partner index: the partners
 j < i come first, the owned ones from ``first_owned[i]`` on, and the contacts are summed in that
 order whenever the list was built. A rebuild keeps the surviving partners with their history and
 inserts the new ones in order, so the history survives rebuilds and results depend neither on

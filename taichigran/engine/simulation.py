@@ -708,7 +708,8 @@ class Simulation:
     def _repack_rows(self, neighbors: dict, position, radius) -> dict:
         """Verlet rows of a checkpoint written with another skin (or list capacity), fitted to this
         list: the partners within this list's cutoff r_i + r_j + skin keep their slots' history, in
-        order, the others (never touching, so with no history) are dropped; a rebuild follows.
+        order, the others (never touching, so with no history) are dropped; loading them requests
+        a rebuild.
         Results do not depend on which non-touching pairs are listed, so the continuation stays
         bitwise the same."""
         partner = np.asarray(neighbors["partner"], dtype=np.int64)
@@ -735,9 +736,6 @@ class Simulation:
             out["partner"] = np.pad(out["partner"], ((0, 0), (0, pad)))
             out["shear"] = np.pad(out["shear"], ((0, 0), (0, pad), (0, 0)))
         out["count"] = new_count
-        flags = np.array(neighbors["flags"], dtype=np.int64)
-        flags[0] = 1  # rebuild at the next force evaluation
-        out["flags"] = flags
         return out
 
     def set_checkpoint(self, ck: dict) -> None:

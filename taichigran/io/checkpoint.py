@@ -27,6 +27,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from ..errors import InputError
+from .files import remove_if_present, replace_durably
 
 FORMAT_VERSION = 1
 
@@ -161,33 +162,10 @@ def save_checkpoint(path, ck: Checkpoint) -> None:
                 g.attrs["py"] = "dict"
                 for k, v in _nest(ck.msd).items():
                     _write_value(g, k, v)
-        fd = os.open(tmp, os.O_RDONLY)
-        try:
-            os.fsync(fd)
-        finally:
-            os.close(fd)
-        os.replace(tmp, path)
-        _fsync_dir(os.path.dirname(os.path.abspath(path)))
+        replace_durably(tmp, path)
     except BaseException:
-        if os.path.exists(tmp):
-            try:
-                os.remove(tmp)
-            except OSError:
-                pass
+        remove_if_present(tmp)
         raise
-
-
-def _fsync_dir(folder: str) -> None:
-    try:
-        fd = os.open(folder, os.O_RDONLY)
-    except OSError:
-        return
-    try:
-        os.fsync(fd)
-    except OSError:
-        pass
-    finally:
-        os.close(fd)
 
 
 def load_checkpoint(path) -> Checkpoint:

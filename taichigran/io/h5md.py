@@ -51,6 +51,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..errors import InputError
+from .files import remove_if_present, replace_durably
 
 H5MD_VERSION = (1, 1)
 UNITS_MODULE_VERSION = (1, 0)
@@ -460,19 +461,12 @@ def rebuild(path) -> None:
                 dst.attrs.create(key, src.attrs[key], dtype=src.attrs.get_id(key).dtype)
             for name in src:
                 src.copy(src[name], dst, name=name)
-        fd = os.open(tmp, os.O_RDONLY)
-        try:
-            os.fsync(fd)
-        finally:
-            os.close(fd)
-        os.replace(tmp, path)
+        replace_durably(tmp, path)
     except (OSError, RuntimeError, KeyError) as exc:
-        if os.path.exists(tmp):
-            os.remove(tmp)
+        remove_if_present(tmp)
         raise InputError(f"cannot rebuild {path} ({_short(exc)}); the file is left as it was") from None
     except BaseException:
-        if os.path.exists(tmp):
-            os.remove(tmp)
+        remove_if_present(tmp)
         raise
 
 
