@@ -2,9 +2,9 @@
 
 half kick   v += dt/2 F/m,  omega += dt/2 tau/I,  I = 0.4 m r^2
 drift       x += dt v
-Besides LAMMPS, the drift advances what the rotational observables need, with the half-step
-omega (the midpoint rule): int omega dt, int |omega| dt and the orientation quaternion
-q <- exp(omega dt / 2) q (exact rotation by |omega| dt about omega).
+rotate      besides LAMMPS, what the rotational observables need, with the half-step omega
+            (the midpoint rule): int omega dt, int |omega| dt and the orientation quaternion
+            q <- exp(omega dt / 2) q (exact rotation by |omega| dt about omega).
 
 Updates are written ``a[i] = a[i] + b``: Taichi compiles ``a[i] += b`` on a field to an atomic
 add unless i is the index of the enclosing parallel loop, which it is not in the CPU workers.
@@ -66,8 +66,14 @@ def quaternion_rotate(q, omega, dt):
 
 @ti.func
 def drift(state: ti.template(), i, dt):
-    """x_i += dt v_i, and the rotation accumulators with the half-step omega_i."""
+    """x_i += dt v_i."""
     state.position[i] = state.position[i] + dt * state.velocity[i]
+
+
+@ti.func
+def rotate(state: ti.template(), i, dt):
+    """The rotation accumulators and the orientation of particle i, advanced with its half-step
+    omega_i (between the drift and the next kick)."""
     w = state.angular_velocity[i]
     if w[0] != 0.0 or w[1] != 0.0 or w[2] != 0.0:  # frictionless particles never spin
         state.omega_integral[i] = state.omega_integral[i] + dt * w

@@ -129,15 +129,14 @@ class NeighborList:
 
     # ---- Taichi side -----------------------------------------------------------------------
     @ti.func
-    def mark_if_moved(self, state: ti.template(), i, offset):
-        """Request a rebuild when particle i moved more than skin/2 since the last build, relative
-        to the container (offset: its z offset now [m]). Any displacement u common to all particles
-        may be subtracted: |dx_i - u| < skin/2 for every i gives |dx_i - dx_j| < skin for every pair,
-        so no pair left out of the list can touch."""
+    def moved_too_far(self, state: ti.template(), i, offset):
+        """1 when particle i moved more than skin/2 since the last build, relative to the container
+        (offset: its z offset now [m]), else 0: then the list must be rebuilt. Any displacement u
+        common to all particles may be subtracted: |dx_i - u| < skin/2 for every i gives
+        |dx_i - dx_j| < skin for every pair, so no pair left out of the list can touch."""
         d = state.position[i] - self.x_ref[i]
         d[2] -= offset - self.ref_offset[0]
-        if d.dot(d) > 0.25 * self.skin * self.skin:
-            self.flags[0] = 1
+        return ti.select(d.dot(d) > 0.25 * self.skin * self.skin, 1, 0)
 
     @ti.func
     def find_mirrors(self, i):

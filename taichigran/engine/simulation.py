@@ -15,11 +15,17 @@ velocities; the fused half kicks are still two separate additions, so any split 
 calls gives bitwise the same trajectory. Two schedules run these operations:
 
 * on the CPU, ``_run_workers``: one kernel launch for all n steps. Its parallel loop has one
-  body per thread ("worker"); each owns a contiguous slice of particles (re-split by work at
-  each neighbour-list rebuild) and the workers meet at spin barriers between the two force
-  sweeps; the second sweep goes on with the kicks and the drift of its particles. Launching a parallel Taichi loop costs ~0.1 ms on small machines (waking the
-  thread pool), a tenth of a step of a 20,000-sphere box; this schedule pays it once per call
-  instead of twice per step.
+  body per thread ("worker"); each owns a contiguous slice of particles and the workers meet at
+  spin barriers. A particle's pair forces are complete once the owners of its pairs (the lower
+  indices) have pushed, so each worker finishes its particles (second sweep, kicks, drift) in the
+  same pass as their first sweep, while their data are in cache, except the *deferred* ones, which
+  have a partner in a lower slice; after a barrier all workers share out the deferred particles;
+  a second barrier ends the step (then the rotations, in a loop of their own). The slice bounds
+  start from a split by work and follow the workers' measured waits at the first barrier (every
+  16 steps a bound moves by 1/256 of a slice, shrinking the slice of the worker that waited
+  less, i.e. arrived last). The schedule changes which thread does what, never the arithmetic. Launching a
+  parallel Taichi loop costs ~0.1 ms on small machines (waking the thread pool), a tenth of a step
+  of a 20,000-sphere box; this schedule pays it once per call instead of twice per step.
 * on a GPU (and on the CPU while ``force_hooks`` are set): two kernel launches per step,
   ``_kick_drift`` and ``_forces`` (the two sweeps as two loops).
 
@@ -47,7 +53,7 @@ from ..errors import InputError, SimulationError
 from . import insertion, stability
 from .container import N_WALLS, SinusoidalShaking
 from .forces import ContactParameters, complete_force, owned_pair_forces, wall_contact
-from .integrator import INERTIA_FACTOR, drift, half_kick, kick_factors
+from .integrator import INERTIA_FACTOR, drift, half_kick, kick_factors, rotate
 from .neighbors import NeighborList, list_capacity
 from .runtime import init_taichi
 from .state import ParticleState
@@ -60,6 +66,10 @@ PARTICLES_PER_WORKER = 128  # at least this many particles per CPU worker
 WORKER_STRIDE = 4096
 RENDEZVOUS_POLLS = 50_000_000  # ~0.5 s: how long worker 0 waits for the others to start
 MAX_WORKERS = 256
+WAIT_STRIDE = 8  # i64 per worker in the wait counts: one cache line each
+DEFERRED_CHUNK = 32  # deferred particles a worker takes at a time
+REBALANCE_STEPS = 16  # steps between load-balance adjustments
+BOUND_STEP_FRACTION = 256  # a bound moves by this fraction of a slice per adjustment
 POOL_SIZE = 6  # closed engines kept for reuse
 
 
@@ -93,6 +103,18 @@ class _Engine:
         # worker w owns particles bounds[w] .. bounds[w + 1] - 1, split for bounds_for[None] workers
         self.bounds = ti.field(ti.i32, shape=MAX_WORKERS + 1)
         self.bounds_for = ti.field(ti.i32, shape=())
+        self.split_pending = ti.field(ti.i32, shape=())  # split by work at the next rebuild
+        # deferred[i]: particle i waits for the second sweep; deferred_list[:deferred_list[n]]: all of them
+        self.deferred = ti.field(ti.i32, shape=n)
+        self.deferred_list = ti.field(ti.i32, shape=n + 1)
+        self.deferred_count = ti.field(ti.i32, shape=MAX_WORKERS)
+        self.claimed = ti.field(ti.i32, shape=2)  # deferred particles handed out, by step parity
+        # a worker's drift of step s that needs a rebuild sets rebuild_due[s % 2], read by all at
+        # the start of step s + 1 (nlist.flags[0] cannot serve: a fast worker's drifts of step
+        # s + 1 could reach it before a slow worker has read it)
+        self.rebuild_due = ti.field(ti.i32, shape=2)
+        # load balance: each worker's polls at the first barrier since the last adjustment
+        self.waits = ti.field(ti.i64, shape=MAX_WORKERS * WAIT_STRIDE)
         self.sums = ti.field(ti.f64, shape=8)
         self.wall_force_sum = ti.Vector.field(3, ti.f64, shape=N_WALLS)
         self.key = None
@@ -160,15 +182,15 @@ class _Engine:
             self.nlist.rebuild_particle(self.state, i)
         for i in range(self.nlist.flags[3]):
             self.nlist.find_mirrors(i)
-        self._finish_rebuild(self.walls[0][2])
+        if self.nlist.flags[0]:
+            self._finish_rebuild(self.walls[0][2])
 
     @ti.func
     def _finish_rebuild(self, offset):
         """Close a rebuild; offset: the container's z offset [m] now."""
-        if self.nlist.flags[0]:
-            self.nlist.flags[0] = 0
-            self.nlist.flags[2] = self.nlist.flags[2] + 1
-            self.nlist.ref_offset[0] = offset
+        self.nlist.flags[0] = 0
+        self.nlist.flags[2] = self.nlist.flags[2] + 1
+        self.nlist.ref_offset[0] = offset
 
     @ti.func
     def _final_kick_particle(self, i):
@@ -177,12 +199,13 @@ class _Engine:
 
     @ti.func
     def _kick_drift_particle(self, i, finish_previous, offset):
+        """Kicks and drift of particle i; returns 1 when it moved too far for the list."""
         dtfm, dtirotate = kick_factors(self.state, i, 0.5 * self.scalars[0])
         if finish_previous:
             half_kick(self.state, i, dtfm, dtirotate)
         half_kick(self.state, i, dtfm, dtirotate)
         drift(self.state, i, self.scalars[0])
-        self.nlist.mark_if_moved(self.state, i, offset)
+        return self.nlist.moved_too_far(self.state, i, offset)
 
     @ti.func
     def _owned_forces_particle(self, i, update_history, pt: ti.template()):
@@ -196,7 +219,9 @@ class _Engine:
     @ti.kernel
     def _kick_drift(self, finish_previous: ti.i32):
         for i in range(self.n):
-            self._kick_drift_particle(i, finish_previous, self.walls[0][2])
+            if self._kick_drift_particle(i, finish_previous, self.walls[0][2]):
+                self.nlist.flags[0] = 1
+            rotate(self.state, i, self.scalars[0])
 
     @ti.kernel
     def _forces(self, update_history: ti.i32, advance: ti.i32, pt: ti.template(), wt: ti.template()):
@@ -237,9 +262,17 @@ class _Engine:
 
     @ti.func
     def _split_evenly(self, n_workers):
+        """Equal slices, to be split by work at the next rebuild."""
         for w in range(n_workers + 1):
             self.bounds[w] = w * self.n // n_workers
         self.bounds_for[None] = n_workers
+        self.split_pending[None] = 1
+        self._reset_balance(n_workers)
+
+    @ti.func
+    def _reset_balance(self, n_workers):
+        for w in range(n_workers):
+            self.waits[w * WAIT_STRIDE] = 0
 
     @ti.func
     def _work(self, i):
@@ -264,26 +297,36 @@ class _Engine:
             self.bounds[w] = self.n
             w += 1
         self.bounds_for[None] = n_workers
+        self.split_pending[None] = 0
+        self._reset_balance(n_workers)
 
     @ti.func
     def _worker(self, w, n_workers, n_steps, pt: ti.template(), wt: ti.template()):
-        """n_steps steps of worker w (of n_workers): its slice of particles, bounds[w] ..
-        bounds[w + 1] - 1, re-split by work at each neighbour-list rebuild. Per step: the owned
-        pair contacts; barrier; the complete forces, final kick, next half kick and drift;
-        barrier."""
+        """n_steps steps of worker w (of n_workers) on its slice of particles, bounds[w] ..
+        bounds[w + 1] - 1. Per step: the owned pair contacts of each particle, each followed at
+        once by its complete force, kicks and drift unless the particle is *deferred* (it has a
+        partner in a lower slice, whose owner may not have pushed yet); barrier; the deferred
+        particles, shared among all workers; barrier. The slice bounds follow the measured
+        waits at the first barrier (see _rebalance)."""
         if self._rendezvous(w, n_workers):
             steps = self.clock[0]
             passed = ti.cast(0, ti.i64)
+            passed = self._list_deferred(w, n_workers, passed)
             begin = ti.atomic_or(self.bounds[w], 0)
             end = ti.atomic_or(self.bounds[w + 1], 0)
+            moved = 0
             for i in range(begin, end):
-                self._kick_drift_particle(i, 0, self.walls[0][2])
+                moved |= self._kick_drift_particle(i, 0, self.walls[0][2])
+                rotate(self.state, i, self.scalars[0])
+            if moved or (w == 0 and self.nlist.flags[0]):
+                ti.atomic_or(self.rebuild_due[1], 1)
             passed = self._barrier(passed, n_workers)
             for s in range(n_steps):
                 if self.scalars[2] > 0:
                     steps += 1
                 lo, hi, v_wall = self._container(steps)
-                if ti.atomic_or(self.nlist.flags[0], 0):
+                parity = s % 2
+                if ti.atomic_or(self.rebuild_due[1 - parity], 0):
                     if w == 0:
                         self.nlist.bin_particles(self.state)
                     passed = self._barrier(passed, n_workers)
@@ -294,30 +337,121 @@ class _Engine:
                         self.nlist.find_mirrors(i)
                     if w == 0:
                         self._finish_rebuild(lo[2])
-                        self._split_by_work(n_workers)
-                    passed = self._barrier(passed, n_workers)
+                        if self.split_pending[None]:
+                            self._split_by_work(n_workers)
+                    passed = self._list_deferred(w, n_workers, passed)
                     begin = ti.atomic_or(self.bounds[w], 0)
                     end = ti.atomic_or(self.bounds[w + 1], 0)
+                last = s == n_steps - 1
+                moved = 0
                 for i in range(begin, end):
                     self._owned_forces_particle(i, 1, pt)
+                    if not self.deferred[i]:
+                        moved |= self._finish_particle(i, lo, hi, v_wall, last, pt, wt)
+                passed, waited = self._barrier_counting(passed, n_workers)
+                self.waits[w * WAIT_STRIDE] += waited
+                if w == 0:  # every worker has read them: ready the counters of the next step
+                    self.claimed[1 - parity] = 0
+                    self.rebuild_due[1 - parity] = 0
+                n_deferred = self.deferred_list[self.n]
+                chunk = ti.atomic_add(self.claimed[parity], DEFERRED_CHUNK)
+                while chunk < n_deferred:
+                    for q in range(chunk, ti.min(chunk + DEFERRED_CHUNK, n_deferred)):
+                        moved |= self._finish_particle(self.deferred_list[q], lo, hi, v_wall, last, pt, wt)
+                    chunk = ti.atomic_add(self.claimed[parity], DEFERRED_CHUNK)
+                if moved:
+                    ti.atomic_or(self.rebuild_due[parity], 1)
                 passed = self._barrier(passed, n_workers)
-                last = s == n_steps - 1
-                for i in range(begin, end):
-                    self._complete_force_particle(i, lo, hi, v_wall, 1, pt, wt)
-                    if last:
-                        self._final_kick_particle(i)
-                    else:
-                        self._kick_drift_particle(i, 1, lo[2])
-                passed = self._barrier(passed, n_workers)
+                if not last:  # the rotations of the drift, in a loop of their own (it runs faster)
+                    for i in range(begin, end):
+                        rotate(self.state, i, self.scalars[0])
+                if s % REBALANCE_STEPS == REBALANCE_STEPS - 1 and not last and n_workers > 1:
+                    if w == 0:
+                        self._rebalance(n_workers)
+                    passed = self._list_deferred(w, n_workers, passed)
+                    begin = ti.atomic_or(self.bounds[w], 0)
+                    end = ti.atomic_or(self.bounds[w + 1], 0)
             if w == 0:
                 self.clock[0] = steps
                 self.walls[0], self.walls[1], self.walls[2] = self._container(steps)
+
+    @ti.func
+    def _barrier_counting(self, passed, n_workers):
+        """_barrier, also returning how many times this worker polled (a measure of its wait)."""
+        ti.atomic_add(self.sync[2], 1)
+        target = (passed + 1) * n_workers
+        polls = ti.cast(0, ti.i64)
+        while ti.atomic_or(self.sync[2], 0) < target:
+            polls += 1
+        return passed + 1, polls
+
+    @ti.func
+    def _list_deferred(self, w, n_workers, passed):
+        """Flag the deferred particles of worker w's slice and list all of them (deferred_list[:m],
+        m = deferred_list[n]); waits at two barriers (after the bounds are final and after the
+        counts). Returns the barriers passed."""
+        passed = self._barrier(passed, n_workers)
+        begin = ti.atomic_or(self.bounds[w], 0)
+        end = ti.atomic_or(self.bounds[w + 1], 0)
+        m = 0
+        for i in range(begin, end):
+            d = 0
+            if self.nlist.count[i] > 0 and self.nlist.partner[i, 0] < begin:
+                d = 1
+            self.deferred[i] = d
+            m += d
+        self.deferred_count[w] = m
+        passed = self._barrier(passed, n_workers)
+        first = 0
+        for v in range(w):
+            first += self.deferred_count[v]
+        for i in range(begin, end):
+            if self.deferred[i]:
+                self.deferred_list[first] = i
+                first += 1
+        if w == n_workers - 1:
+            self.deferred_list[self.n] = first
+        return passed
+
+    @ti.func
+    def _rebalance(self, n_workers):
+        """Move each inner slice bound by 1/BOUND_STEP_FRACTION of the mean slice on its two sides, toward the
+        worker that polled less at the first barrier over the last REBALANCE_STEPS steps (it
+        arrived last: its slice took longer); then restart the poll counts."""
+        for b in range(1, n_workers):
+            lower = self.waits[(b - 1) * WAIT_STRIDE]
+            upper = self.waits[b * WAIT_STRIDE]
+            step = ti.max(1, (self.bounds[b + 1] - self.bounds[b - 1]) // (2 * BOUND_STEP_FRACTION))
+            if upper > lower:
+                step = -step
+            elif upper == lower:
+                step = 0
+            lo = self.bounds[b - 1] + PARTICLES_PER_WORKER // 2
+            hi = self.bounds[b + 1] - PARTICLES_PER_WORKER // 2
+            self.bounds[b] = ti.max(lo, ti.min(hi, self.bounds[b] + step))
+        for v in range(n_workers):
+            self.waits[v * WAIT_STRIDE] = 0
+
+    @ti.func
+    def _finish_particle(self, i, lo, hi, v_wall, last, pt: ti.template(), wt: ti.template()):
+        """Sweep 2 of particle i, then the final half kick (last step) or the kicks and drift;
+        returns 1 when it moved too far for the list."""
+        self._complete_force_particle(i, lo, hi, v_wall, 1, pt, wt)
+        moved = 0
+        if last:
+            self._final_kick_particle(i)
+        else:
+            moved = self._kick_drift_particle(i, 1, lo[2])
+        return moved
 
     @ti.kernel
     def _run_workers(self, n_steps: ti.i32, n_workers: ti.i32, pt: ti.template(), wt: ti.template()):
         """n_steps steps (and the final half kick) on n_workers CPU threads."""
         for k in range(3):
             self.sync[k] = 0
+        for k in range(2):
+            self.claimed[k] = 0
+            self.rebuild_due[k] = 0
         if self.bounds_for[None] != n_workers:
             self._split_evenly(n_workers)
         for slot in range(n_workers * WORKER_STRIDE):

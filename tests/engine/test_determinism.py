@@ -154,12 +154,23 @@ def test_pair_slots_owner_history_and_pushes():
     assert np.any(wall_sheared != 0)
 
 
-def test_workers_split_the_particles_by_work_at_each_rebuild():
-    # a settled pile is denser at the bottom: the lower slice must hold fewer particles
+@pytest.fixture(scope="module")
+def settled_pile():
+    """A settled frictionless pile of 600 spheres (denser at the bottom), run on 2 workers."""
     sim = frictional_pile(n=600, **{"box.size": [1.2e-3, 1.2e-3, 3e-3], "contact.xmu": 0.0, "wall.xmu": 0.0})
     sim.set_state(velocity=np.zeros((sim.n, 3)), angular_velocity=np.zeros((sim.n, 3)))
     sim.workers = 2
     sim.settle()
+    return sim
+
+
+def test_workers_start_from_a_split_by_work(settled_pile):
+    # a new worker count splits evenly, then by the work estimate at the next rebuild: the
+    # bottom of a settled pile has more contacts, so the lower slice must hold fewer particles
+    sim = settled_pile
+    sim.workers = 1
+    sim.step(1)
+    sim.workers = 2
     sim.nlist.request_rebuild()
     sim.step(1)
     bounds = sim._engine.bounds.to_numpy()[:3]
@@ -173,3 +184,32 @@ def test_workers_split_the_particles_by_work_at_each_rebuild():
     assert z[: sim.n // 2].mean() < z[sim.n // 2:].mean()  # insertion numbers them bottom to top
     assert touching[: sim.n // 2].sum() > touching[sim.n // 2:].sum()
     assert bounds[1] < sim.n // 2
+
+
+def test_load_balance_moves_the_bound_toward_the_slower_worker(settled_pile):
+    # worker 0 is given an eighth of the particles: it waits at every barrier, and the bound
+    # between the slices moves up by one step (n / 512 particles, at least 1) every 16 steps;
+    # the deferred particles follow the bound, and the trajectory is the one-worker one, bitwise
+    sim = settled_pile
+    start = sim.get_checkpoint()
+    sim.workers = 1
+    sim.step(1024)
+    ref = sim.get_state()
+    sim.set_checkpoint(start)
+    sim.workers = 2
+    sim.step(1)  # a new worker count: split again (and balance from there)
+    engine = sim._engine
+    engine.bounds[1] = sim.n // 8
+    sim.set_checkpoint(start)  # the same start, with the bound kept
+    sim.step(1024)
+    moved = int(engine.bounds[1]) - sim.n // 8
+    assert 1024 // 16 * 3 // 4 <= moved <= 1024 // 16, moved
+    deferred = engine.deferred.to_numpy()
+    nl = sim.nlist.to_numpy()
+    for i in range(sim.n):
+        begin = 0 if i < engine.bounds[1] else int(engine.bounds[1])
+        assert deferred[i] == (nl["count"][i] > 0 and nl["partner"][i, 0] < begin)
+    listed = engine.deferred_list.to_numpy()
+    assert sorted(listed[: listed[sim.n]]) == list(np.flatnonzero(deferred))
+    for name in ("position", "velocity", "angular_velocity"):
+        assert np.array_equal(ref[name], sim.get_state()[name]), name
