@@ -25,10 +25,19 @@ def kick_factors(state: ti.template(), i, half_dt):
 
 
 @ti.func
-def half_kick(state: ti.template(), i, dtfm, dtirotate):
-    """v_i += dt/2 F_i/m_i and omega_i += dt/2 tau_i/I_i (LAMMPS' operation order)."""
-    state.velocity[i] = state.velocity[i] + dtfm * state.force[i]
-    state.angular_velocity[i] = state.angular_velocity[i] + dtirotate * state.torque[i]
+def store_kick_factors(state: ti.template(), i, half_dt):
+    """state.kick[i] = kick_factors (computed once per step call: the kicks read them)."""
+    dtfm, dtirotate = kick_factors(state, i, half_dt)
+    state.kick[i] = ti.Vector([dtfm, dtirotate])
+
+
+@ti.func
+def half_kick(state: ti.template(), i):
+    """v_i += dt/2 F_i/m_i and omega_i += dt/2 tau_i/I_i (LAMMPS' operation order), with the
+    factors of state.kick."""
+    k = state.kick[i]
+    state.velocity[i] = state.velocity[i] + k[0] * state.force[i]
+    state.angular_velocity[i] = state.angular_velocity[i] + k[1] * state.torque[i]
 
 
 @ti.func

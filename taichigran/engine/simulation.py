@@ -53,7 +53,7 @@ from ..errors import InputError, SimulationError
 from . import insertion, stability
 from .container import N_WALLS, SinusoidalShaking
 from .forces import ContactParameters, complete_force, owned_pair_forces, wall_contact
-from .integrator import INERTIA_FACTOR, drift, half_kick, kick_factors, rotate
+from .integrator import INERTIA_FACTOR, drift, half_kick, rotate, store_kick_factors
 from .neighbors import NeighborList, list_capacity
 from .runtime import init_taichi
 from .state import ParticleState
@@ -194,16 +194,14 @@ class _Engine:
 
     @ti.func
     def _final_kick_particle(self, i):
-        dtfm, dtirotate = kick_factors(self.state, i, 0.5 * self.scalars[0])
-        half_kick(self.state, i, dtfm, dtirotate)
+        half_kick(self.state, i)
 
     @ti.func
     def _kick_drift_particle(self, i, finish_previous, offset):
         """Kicks and drift of particle i; returns 1 when it moved too far for the list."""
-        dtfm, dtirotate = kick_factors(self.state, i, 0.5 * self.scalars[0])
         if finish_previous:
-            half_kick(self.state, i, dtfm, dtirotate)
-        half_kick(self.state, i, dtfm, dtirotate)
+            half_kick(self.state, i)
+        half_kick(self.state, i)
         drift(self.state, i, self.scalars[0])
         return self.nlist.moved_too_far(self.state, i, offset)
 
@@ -459,6 +457,11 @@ class _Engine:
                 self._worker(slot // WORKER_STRIDE, n_workers, n_steps, pt, wt)
 
     @ti.kernel
+    def _store_kick_factors(self):
+        for i in range(self.n):
+            store_kick_factors(self.state, i, 0.5 * self.scalars[0])
+
+    @ti.kernel
     def _final_kick(self):
         for i in range(self.n):
             self._final_kick_particle(i)
@@ -682,6 +685,7 @@ class Simulation:
         if n <= 0:
             return
         self.clock[0] = self.shaking_steps
+        self._engine._store_kick_factors()  # from the radii and masses of now
         if not self._forces_valid:
             self._engine._forces(0, 0, self._pair_tangential, self._wall_tangential)
             for hook in self.force_hooks:
