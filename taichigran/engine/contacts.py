@@ -82,8 +82,7 @@ def hooke_history(
         if fs_sq > fn * fn:
             fs = ti.sqrt(fs_sq)
             if s_unprojected.dot(s_unprojected) != 0.0:
-                damp_s = damp_t * (1.0 / kt)  # LAMMPS divides by kt: the same to round-off, one division fewer
-                s = (fn / fs) * (s + damp_s) - damp_s
+                s = (fn / fs) * (s + damp_t / kt) - damp_t / kt
                 f_t *= fn / fs
             else:
                 f_t = vec3(0.0)
