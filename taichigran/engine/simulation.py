@@ -20,10 +20,11 @@ calls gives bitwise the same trajectory. Two schedules run these operations:
   indices) have pushed, so each worker finishes its particles (second sweep, kicks, drift) in the
   same pass as their first sweep, while their data are in cache, except the *deferred* ones, which
   have a partner in a lower slice; after a barrier all workers share out the deferred particles;
-  a second barrier ends the step (then the rotations, in a loop of their own). The slice bounds
-  start from a split by work and follow the workers' measured waits at the first barrier (every
-  16 steps a bound moves by 1/256 of a slice, shrinking the slice of the worker that waited
-  less, i.e. arrived last). The schedule changes which thread does what, never the arithmetic. Launching a
+  a second barrier ends the step (then the rotations, in a loop of their own). The slices are
+  split by work at each rebuild, plus corrections learned from the workers' waits at the first
+  barrier (every 16 steps a bound moves by 1/256 of a slice, shrinking the slice of the worker
+  that waited less, i.e. arrived last). The schedule changes which thread does what, never the
+  arithmetic. Launching a
   parallel Taichi loop costs ~0.1 ms on small machines (waking the thread pool), a tenth of a step
   of a 20,000-sphere box; this schedule pays it once per call instead of twice per step.
 * on a GPU (and on the CPU while ``force_hooks`` are set): two kernel launches per step,
@@ -103,7 +104,7 @@ class _Engine:
         # worker w owns particles bounds[w] .. bounds[w + 1] - 1, split for bounds_for[None] workers
         self.bounds = ti.field(ti.i32, shape=MAX_WORKERS + 1)
         self.bounds_for = ti.field(ti.i32, shape=())
-        self.split_pending = ti.field(ti.i32, shape=())  # split by work at the next rebuild
+        self.bound_offset = ti.field(ti.i32, shape=MAX_WORKERS)  # load-balance corrections to the split by work
         # deferred[i]: particle i waits for the second sweep; deferred_list[:deferred_list[n]]: all of them
         self.deferred = ti.field(ti.i32, shape=n)
         self.deferred_list = ti.field(ti.i32, shape=n + 1)
@@ -260,17 +261,17 @@ class _Engine:
 
     @ti.func
     def _split_evenly(self, n_workers):
-        """Equal slices, to be split by work at the next rebuild."""
+        """Equal slices (split by work at the next rebuild), no load-balance corrections."""
         for w in range(n_workers + 1):
             self.bounds[w] = w * self.n // n_workers
         self.bounds_for[None] = n_workers
-        self.split_pending[None] = 1
         self._reset_balance(n_workers)
 
     @ti.func
     def _reset_balance(self, n_workers):
         for w in range(n_workers):
             self.waits[w * WAIT_STRIDE] = 0
+            self.bound_offset[w] = 0
 
     @ti.func
     def _work(self, i):
@@ -294,9 +295,11 @@ class _Engine:
         while w <= n_workers:
             self.bounds[w] = self.n
             w += 1
+        for b in range(1, n_workers):  # with the corrections the measured waits taught
+            lo = self.bounds[b - 1] + PARTICLES_PER_WORKER // 2
+            hi = self.bounds[b + 1] - PARTICLES_PER_WORKER // 2
+            self.bounds[b] = ti.max(lo, ti.min(hi, self.bounds[b] + self.bound_offset[b]))
         self.bounds_for[None] = n_workers
-        self.split_pending[None] = 0
-        self._reset_balance(n_workers)
 
     @ti.func
     def _worker(self, w, n_workers, n_steps, pt: ti.template(), wt: ti.template()):
@@ -304,8 +307,8 @@ class _Engine:
         bounds[w + 1] - 1. Per step: the owned pair contacts of each particle, each followed at
         once by its complete force, kicks and drift unless the particle is *deferred* (it has a
         partner in a lower slice, whose owner may not have pushed yet); barrier; the deferred
-        particles, shared among all workers; barrier. The slice bounds follow the measured
-        waits at the first barrier (see _rebalance)."""
+        particles, shared among all workers; barrier. The slices are split by work at each
+        rebuild, with the corrections of _rebalance."""
         if self._rendezvous(w, n_workers):
             steps = self.clock[0]
             passed = ti.cast(0, ti.i64)
@@ -335,8 +338,7 @@ class _Engine:
                         self.nlist.find_mirrors(i)
                     if w == 0:
                         self._finish_rebuild(lo[2])
-                        if self.split_pending[None]:
-                            self._split_by_work(n_workers)
+                        self._split_by_work(n_workers)
                     passed = self._list_deferred(w, n_workers, passed)
                     begin = ti.atomic_or(self.bounds[w], 0)
                     end = ti.atomic_or(self.bounds[w + 1], 0)
@@ -413,9 +415,10 @@ class _Engine:
 
     @ti.func
     def _rebalance(self, n_workers):
-        """Move each inner slice bound by 1/BOUND_STEP_FRACTION of the mean slice on its two sides, toward the
-        worker that polled less at the first barrier over the last REBALANCE_STEPS steps (it
-        arrived last: its slice took longer); then restart the poll counts."""
+        """Move each inner slice bound (and its correction to the split by work) by
+        1/BOUND_STEP_FRACTION of the mean slice on its two sides, toward the worker that polled
+        less at the first barrier over the last REBALANCE_STEPS steps (it arrived last: its slice
+        took longer); then restart the poll counts."""
         for b in range(1, n_workers):
             lower = self.waits[(b - 1) * WAIT_STRIDE]
             upper = self.waits[b * WAIT_STRIDE]
@@ -426,7 +429,9 @@ class _Engine:
                 step = 0
             lo = self.bounds[b - 1] + PARTICLES_PER_WORKER // 2
             hi = self.bounds[b + 1] - PARTICLES_PER_WORKER // 2
-            self.bounds[b] = ti.max(lo, ti.min(hi, self.bounds[b] + step))
+            moved = ti.max(lo, ti.min(hi, self.bounds[b] + step)) - self.bounds[b]
+            self.bounds[b] += moved
+            self.bound_offset[b] += moved  # kept across the re-splits by work at rebuilds
         for v in range(n_workers):
             self.waits[v * WAIT_STRIDE] = 0
 

@@ -187,9 +187,10 @@ def test_workers_start_from_a_split_by_work(settled_pile):
 
 
 def test_load_balance_moves_the_bound_toward_the_slower_worker(settled_pile):
-    # worker 0 is given an eighth of the particles: it waits at every barrier, and the bound
-    # between the slices moves up by one step (n / 512 particles, at least 1) every 16 steps;
-    # the deferred particles follow the bound, and the trajectory is the one-worker one, bitwise
+    # a load-balance correction that leaves worker 0 an eighth of the particles: it waits at
+    # every barrier, and the correction grows by one step (n / 512 particles, at least 1) every
+    # 16 steps; the bound is the split by work plus the correction at every rebuild; the
+    # deferred particles follow it, and the trajectory is the one-worker one, bitwise
     sim = settled_pile
     start = sim.get_checkpoint()
     sim.workers = 1
@@ -197,12 +198,16 @@ def test_load_balance_moves_the_bound_toward_the_slower_worker(settled_pile):
     ref = sim.get_state()
     sim.set_checkpoint(start)
     sim.workers = 2
-    sim.step(1)  # a new worker count: split again (and balance from there)
+    sim.step(1)  # a new worker count: split again by work (no correction yet)
     engine = sim._engine
-    engine.bounds[1] = sim.n // 8
-    sim.set_checkpoint(start)  # the same start, with the bound kept
+    offset = sim.n // 8 - int(engine.bounds[1])
+    engine.bound_offset[1] = offset
+    sim.set_checkpoint(start)  # the same start; its rebuild applies the correction
+    sim.step(1)
+    assert abs(int(engine.bounds[1]) - sim.n // 8) <= 8
+    sim.set_checkpoint(start)
     sim.step(1024)
-    moved = int(engine.bounds[1]) - sim.n // 8
+    moved = int(engine.bound_offset[1]) - offset
     assert 1024 // 16 * 3 // 4 <= moved <= 1024 // 16, moved
     deferred = engine.deferred.to_numpy()
     nl = sim.nlist.to_numpy()
