@@ -158,7 +158,7 @@ def add_wall_forces(state: ti.template(), prm, i, f, tau, lo, hi, v_wall, dt, up
 @ti.func
 def complete_force(state: ti.template(), nlist: ti.template(), prm, i, lo, hi, v_wall, dt,
                    update_history, pair_tangential: ti.template(), wall_tangential: ti.template()):
-    """Sweep 2 for particle i (after sweep 1 of every particle): F_i and tau_i are the owned
+    """Sweep 2 for particle i (after sweep 1 of the owners of all its pairs): F_i and tau_i are the owned
     pair contacts, the pushed ones, gravity m g along -z, then the walls."""
     f, tau = pushed_pair_forces(state, nlist, i, state.force[i], state.torque[i], pair_tangential)
     f[2] -= state.mass[i] * prm.g

@@ -24,9 +24,9 @@ calls gives bitwise the same trajectory. Two schedules run these operations:
   split by work at each rebuild, plus corrections learned from the workers' waits at the first
   barrier (every 16 steps a bound moves by 1/256 of a slice, shrinking the slice of the worker
   that waited less, i.e. arrived last). The schedule changes which thread does what, never the
-  arithmetic. Launching a
-  parallel Taichi loop costs ~0.1 ms on small machines (waking the thread pool), a tenth of a step
-  of a 20,000-sphere box; this schedule pays it once per call instead of twice per step.
+  arithmetic. Launching a parallel Taichi loop costs ~0.1 ms on small machines (waking the
+  thread pool), a tenth of a step of a 20,000-sphere box; this schedule pays it once per call
+  instead of twice per step.
 * on a GPU (and on the CPU while ``force_hooks`` are set): two kernel launches per step,
   ``_kick_drift`` and ``_forces`` (the two sweeps as two loops).
 
@@ -316,7 +316,8 @@ class _Engine:
             begin = ti.atomic_or(self.bounds[w], 0)
             end = ti.atomic_or(self.bounds[w + 1], 0)
             moved = 0
-            for i in range(begin, end):
+            for i in range(begin, end):  # the slices cover all particles: every kick factor is fresh
+                store_kick_factors(self.state, i, 0.5 * self.scalars[0])
                 moved |= self._kick_drift_particle(i, 0, self.walls[0][2])
                 rotate(self.state, i, self.scalars[0])
             if moved or (w == 0 and self.nlist.flags[0]):
@@ -690,7 +691,6 @@ class Simulation:
         if n <= 0:
             return
         self.clock[0] = self.shaking_steps
-        self._engine._store_kick_factors()  # from the radii and masses of now
         if not self._forces_valid:
             self._engine._forces(0, 0, self._pair_tangential, self._wall_tangential)
             for hook in self.force_hooks:
@@ -706,6 +706,7 @@ class Simulation:
                 self.workers = 1
                 self._engine._run_workers(n, 1, pt, wt)
         else:
+            self._engine._store_kick_factors()  # from the radii and masses of now
             for k in range(n):
                 self._engine._kick_drift(1 if k else 0)
                 self._engine._forces(1, 1, pt, wt)

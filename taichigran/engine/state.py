@@ -12,7 +12,7 @@ Rows are particle ids 0..N-1. Shapes below: (N,) scalar, (N,3) vector.
 | omega_integral | (N,3) | rad | int omega dt |
 | omega_abs_integral | (N,) | rad | int abs(omega) dt |
 | radius, mass | (N,) | m, kg | r, m |
-| kick | (N,2) | s/kg, s/(kg m^2) | (dt/2)/m and (dt/2)/I, refreshed at each `Simulation.step` call |
+| kick | (N,2) | s/kg, s/(kg m^2) | (dt/2)/m and (dt/2)/I, refreshed at the start of each `Simulation.step` call |
 | wall_shear | (N,6,3) | m | shear history with each wall |
 | wall_sheared | (N,) | - | bit k set where wall_shear[i, k] may be nonzero (clear: it is zero) |
 """
