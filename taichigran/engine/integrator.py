@@ -42,10 +42,19 @@ def half_kick(state: ti.template(), i):
 
 @ti.func
 def quaternion_rotate(q, omega, dt):
-    """q advanced by the rotation omega dt (space-frame angular velocity), renormalized."""
+    """q renormalized, then advanced by the rotation omega dt (space-frame angular velocity).
+
+    The renormalization acts on the input, so that it runs alongside the rotation factor
+    instead of after it; the result has |q| = 1 to within the rotation factor's error
+    (|a| - 1 < 2e-15), which the next step removes."""
     w2 = omega.dot(omega)
     out = q
     if w2 > 0.0:
+        # 1 / |q| = (3 - |q|^2) / 2 + O((|q|^2 - 1)^2), exact to round-off near |q| = 1
+        n2 = q.dot(q)
+        unit_q = q * (0.5 * (3.0 - n2))
+        if ti.abs(n2 - 1.0) >= 1e-8:
+            unit_q = q * (1.0 / ti.sqrt(n2))
         h2 = 0.25 * w2 * dt * dt  # (|omega| dt / 2)^2
         c = 0.0
         s = 0.0  # sin(h) / |omega|
@@ -57,19 +66,13 @@ def quaternion_rotate(q, omega, dt):
             c = ti.cos(0.5 * wmag * dt)
             s = ti.sin(0.5 * wmag * dt) / wmag
         a = vec4(c, s * omega[0], s * omega[1], s * omega[2])
-        # Hamilton product a * q
+        # Hamilton product a * unit_q
         out = vec4(
-            a[0] * q[0] - a[1] * q[1] - a[2] * q[2] - a[3] * q[3],
-            a[0] * q[1] + a[1] * q[0] + a[2] * q[3] - a[3] * q[2],
-            a[0] * q[2] - a[1] * q[3] + a[2] * q[0] + a[3] * q[1],
-            a[0] * q[3] + a[1] * q[2] - a[2] * q[1] + a[3] * q[0],
+            a[0] * unit_q[0] - a[1] * unit_q[1] - a[2] * unit_q[2] - a[3] * unit_q[3],
+            a[0] * unit_q[1] + a[1] * unit_q[0] + a[2] * unit_q[3] - a[3] * unit_q[2],
+            a[0] * unit_q[2] - a[1] * unit_q[3] + a[2] * unit_q[0] + a[3] * unit_q[1],
+            a[0] * unit_q[3] + a[1] * unit_q[2] - a[2] * unit_q[1] + a[3] * unit_q[0],
         )
-        # renormalize: 1 / |q| = (3 - |q|^2) / 2 + O((|q|^2 - 1)^2), exact to round-off near |q| = 1
-        n2 = out.dot(out)
-        if ti.abs(n2 - 1.0) < 1e-8:
-            out = out * (0.5 * (3.0 - n2))
-        else:
-            out = out * (1.0 / ti.sqrt(n2))
     return out
 
 

@@ -69,6 +69,8 @@ RENDEZVOUS_POLLS = 50_000_000  # ~0.5 s: how long worker 0 waits for the others 
 MAX_WORKERS = 256
 WAIT_STRIDE = 8  # i64 per worker in the wait counts: one cache line each
 DEFERRED_CHUNK = 32  # deferred particles a worker takes at a time
+OWN_CHUNK = 64  # particles of the first pass a worker takes at a time (of its slice, or stolen)
+CLAIM_STRIDE = 16  # i32 per worker in the chunk counters: one cache line each
 REBALANCE_STEPS = 16  # steps between load-balance adjustments
 BOUND_STEP_FRACTION = 256  # a bound moves by this fraction of a slice per adjustment
 POOL_SIZE = 6  # closed engines kept for reuse
@@ -110,11 +112,16 @@ class _Engine:
         self.deferred_list = ti.field(ti.i32, shape=n + 1)
         self.deferred_count = ti.field(ti.i32, shape=MAX_WORKERS)
         self.claimed = ti.field(ti.i32, shape=2)  # deferred particles handed out, by step parity
+        # chunks of slice w handed out in the first pass of a step of parity p, and how many of them
+        # (the top ones) other workers took: at [(p * MAX_WORKERS + w) * CLAIM_STRIDE]
+        self.chunk_claims = ti.field(ti.i32, shape=2 * MAX_WORKERS * CLAIM_STRIDE)
+        self.stolen_chunks = ti.field(ti.i32, shape=2 * MAX_WORKERS * CLAIM_STRIDE)
         # a worker's drift of step s that needs a rebuild sets rebuild_due[s % 2], read by all at
         # the start of step s + 1 (nlist.flags[0] cannot serve: a fast worker's drifts of step
         # s + 1 could reach it before a slow worker has read it)
         self.rebuild_due = ti.field(ti.i32, shape=2)
-        # load balance: each worker's polls at the first barrier since the last adjustment
+        # load balance, since the last adjustment: [w * WAIT_STRIDE] worker w's polls at the first
+        # barrier, [w * WAIT_STRIDE + 1] the chunks other workers took from its slice
         self.waits = ti.field(ti.i64, shape=MAX_WORKERS * WAIT_STRIDE)
         self.sums = ti.field(ti.f64, shape=8)
         self.wall_force_sum = ti.Vector.field(3, ti.f64, shape=N_WALLS)
@@ -271,6 +278,7 @@ class _Engine:
     def _reset_balance(self, n_workers):
         for w in range(n_workers):
             self.waits[w * WAIT_STRIDE] = 0
+            self.waits[w * WAIT_STRIDE + 1] = 0
             self.bound_offset[w] = 0
 
     @ti.func
@@ -345,20 +353,38 @@ class _Engine:
                     end = ti.atomic_or(self.bounds[w + 1], 0)
                 last = s == n_steps - 1
                 moved = 0
-                for i in range(begin, end):
-                    self._owned_forces_particle(i, 1, pt)
-                    if not self.deferred[i]:
-                        moved |= self._finish_particle(i, lo, hi, v_wall, last, pt, wt)
+                claims = parity * MAX_WORKERS * CLAIM_STRIDE
+                n_chunks = (end - begin + OWN_CHUNK - 1) // OWN_CHUNK
+                done = 0  # the chunks of its own slice it took, from the bottom
+                while ti.atomic_add(self.chunk_claims[claims + w * CLAIM_STRIDE], 1) < n_chunks:
+                    for i in range(begin + done * OWN_CHUNK, ti.min(begin + (done + 1) * OWN_CHUNK, end)):
+                        self._owned_forces_particle(i, 1, pt)
+                        if not self.deferred[i]:
+                            moved |= self._finish_particle(i, lo, hi, v_wall, last, pt, wt)
+                    done += 1
+                for dv in range(1, n_workers):  # then the first sweep of the others' top chunks
+                    self._steal_chunks((w + dv) % n_workers, claims, pt)
                 passed, waited = self._barrier_counting(passed, n_workers)
                 self.waits[w * WAIT_STRIDE] += waited
+                self.waits[w * WAIT_STRIDE + 1] += self.stolen_chunks[claims + w * CLAIM_STRIDE]
                 if w == 0:  # every worker has read them: ready the counters of the next step
                     self.claimed[1 - parity] = 0
                     self.rebuild_due[1 - parity] = 0
+                    for v in range(n_workers):
+                        self.chunk_claims[(1 - parity) * MAX_WORKERS * CLAIM_STRIDE + v * CLAIM_STRIDE] = 0
+                        self.stolen_chunks[(1 - parity) * MAX_WORKERS * CLAIM_STRIDE + v * CLAIM_STRIDE] = 0
+                # then the particles whose second sweep waited: the deferred ones, and the stolen ones
                 n_deferred = self.deferred_list[self.n]
+                n_late = n_deferred
+                for v in range(n_workers):
+                    start, count = self._stolen_range(v, claims)
+                    n_late += count
                 chunk = ti.atomic_add(self.claimed[parity], DEFERRED_CHUNK)
-                while chunk < n_deferred:
-                    for q in range(chunk, ti.min(chunk + DEFERRED_CHUNK, n_deferred)):
-                        moved |= self._finish_particle(self.deferred_list[q], lo, hi, v_wall, last, pt, wt)
+                while chunk < n_late:
+                    for q in range(chunk, ti.min(chunk + DEFERRED_CHUNK, n_late)):
+                        i = self._late_particle(q, n_deferred, claims, n_workers)
+                        if i >= 0:
+                            moved |= self._finish_particle(i, lo, hi, v_wall, last, pt, wt)
                     chunk = ti.atomic_add(self.claimed[parity], DEFERRED_CHUNK)
                 if moved:
                     ti.atomic_or(self.rebuild_due[parity], 1)
@@ -375,6 +401,47 @@ class _Engine:
             if w == 0:
                 self.clock[0] = steps
                 self.walls[0], self.walls[1], self.walls[2] = self._container(steps)
+
+    @ti.func
+    def _steal_chunks(self, v, claims, pt: ti.template()):
+        """The first sweep of the chunks left at the top of worker v's slice, one at a time, until
+        v's own pass meets them; their second sweep waits for the barrier (they are counted in
+        stolen_chunks). A chunk's first sweep reads only the partners j > i, none of which has
+        drifted yet, and v's second sweeps below them read none of them."""
+        vb = ti.atomic_or(self.bounds[v], 0)
+        n_chunks = (ti.atomic_or(self.bounds[v + 1], 0) - vb + OWN_CHUNK - 1) // OWN_CHUNK
+        c = claims + v * CLAIM_STRIDE
+        while ti.atomic_or(self.chunk_claims[c], 0) < n_chunks:
+            if ti.atomic_add(self.chunk_claims[c], 1) < n_chunks:
+                k = n_chunks - 1 - ti.atomic_add(self.stolen_chunks[c], 1)
+                for i in range(vb + k * OWN_CHUNK, ti.min(vb + (k + 1) * OWN_CHUNK, self.bounds[v + 1])):
+                    self._owned_forces_particle(i, 1, pt)
+
+    @ti.func
+    def _stolen_range(self, v, claims):
+        """(first particle, count) of the chunks other workers took from worker v's slice."""
+        vb = self.bounds[v]
+        ve = self.bounds[v + 1]
+        n_chunks = (ve - vb + OWN_CHUNK - 1) // OWN_CHUNK
+        start = vb + (n_chunks - self.stolen_chunks[claims + v * CLAIM_STRIDE]) * OWN_CHUNK
+        return start, ti.max(0, ve - start)
+
+    @ti.func
+    def _late_particle(self, q, n_deferred, claims, n_workers):
+        """The q-th particle whose second sweep waited for the barrier: the deferred ones, then the
+        stolen ones (-1 for a stolen one that is deferred as well: it is finished once, as deferred)."""
+        i = -1
+        if q < n_deferred:
+            i = self.deferred_list[q]
+        else:
+            r = q - n_deferred
+            for v in range(n_workers):
+                start, count = self._stolen_range(v, claims)
+                if r >= 0 and r < count:
+                    if not self.deferred[start + r]:
+                        i = start + r
+                r -= count
+        return i
 
     @ti.func
     def _barrier_counting(self, passed, n_workers):
@@ -423,11 +490,16 @@ class _Engine:
         for b in range(1, n_workers):
             lower = self.waits[(b - 1) * WAIT_STRIDE]
             upper = self.waits[b * WAIT_STRIDE]
+            lower_robbed = self.waits[(b - 1) * WAIT_STRIDE + 1]
+            upper_robbed = self.waits[b * WAIT_STRIDE + 1]
             step = ti.max(1, (self.bounds[b + 1] - self.bounds[b - 1]) // (2 * BOUND_STEP_FRACTION))
-            if upper > lower:
+            if upper_robbed < lower_robbed:
                 step = -step
-            elif upper == lower:
-                step = 0
+            elif upper_robbed == lower_robbed:
+                if upper > lower:
+                    step = -step
+                elif upper == lower:
+                    step = 0
             lo = self.bounds[b - 1] + PARTICLES_PER_WORKER // 2
             hi = self.bounds[b + 1] - PARTICLES_PER_WORKER // 2
             moved = ti.max(lo, ti.min(hi, self.bounds[b] + step)) - self.bounds[b]
@@ -435,6 +507,7 @@ class _Engine:
             self.bound_offset[b] += moved  # kept across the re-splits by work at rebuilds
         for v in range(n_workers):
             self.waits[v * WAIT_STRIDE] = 0
+            self.waits[v * WAIT_STRIDE + 1] = 0
 
     @ti.func
     def _finish_particle(self, i, lo, hi, v_wall, last, pt: ti.template(), wt: ti.template()):
@@ -456,6 +529,9 @@ class _Engine:
         for k in range(2):
             self.claimed[k] = 0
             self.rebuild_due[k] = 0
+        for c in range(2 * MAX_WORKERS):
+            self.chunk_claims[c * CLAIM_STRIDE] = 0
+            self.stolen_chunks[c * CLAIM_STRIDE] = 0
         if self.bounds_for[None] != n_workers:
             self._split_evenly(n_workers)
         for slot in range(n_workers * WORKER_STRIDE):
