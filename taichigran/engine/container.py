@@ -52,15 +52,22 @@ class SinusoidalShaking:
 
 @ti.func
 def wall_separation(x, k: ti.template(), lo, hi):
-    """Vector delta_x = x - (closest point of wall k) [m] for wall index k (compile time).
+    """Vector delta_x = x - (closest point of wall k) [m] and its squared length [m^2].
 
-    lo, hi: vec3 of the lower and upper wall coordinates (z ones include the container offset).
-    Returns the vector and its squared length.
+    k: the wall index 0..5 (a compile-time or a run-time value); lo, hi: vec3 of the lower and
+    upper wall coordinates (z ones include the container offset).
     """
     d = vec3(0.0)
-    axis = ti.static(k // 2)
-    if ti.static(k % 2 == 0):
-        d[axis] = x[axis] - lo[axis]
+    rsq = 0.0
+    if ti.static(isinstance(k, int)):
+        axis = ti.static(k // 2)
+        d[axis] = x[axis] - (lo[axis] if ti.static(k % 2 == 0) else hi[axis])
+        rsq = d[axis] * d[axis]
     else:
-        d[axis] = x[axis] - hi[axis]
-    return d, d[axis] * d[axis]
+        for axis in ti.static(range(3)):
+            if k == 2 * axis:
+                d[axis] = x[axis] - lo[axis]
+            elif k == 2 * axis + 1:
+                d[axis] = x[axis] - hi[axis]
+        rsq = d.dot(d)  # the two zero components add nothing: d[k // 2]^2, bitwise
+    return d, rsq

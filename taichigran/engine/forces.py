@@ -111,7 +111,7 @@ def pushed_pair_forces(state: ti.template(), nlist: ti.template(), i, f, tau, ta
 @ti.func
 def wall_contact(state: ti.template(), prm, i, k: ti.template(), lo, hi, v_wall, dt, update_history,
                  tangential: ti.template()):
-    """Contact of particle i with wall k: (F_i [N], tor [N], new shear [m], touching)."""
+    """Contact of particle i with wall k (0..5): (F_i [N], tor [N], new shear [m], touching)."""
     delta_x, rsq = wall_separation(state.position[i], k, lo, hi)
     ri = state.radius[i]
     fc = vec3(0.0)
@@ -135,23 +135,37 @@ def wall_contact(state: ti.template(), prm, i, k: ti.template(), lo, hi, v_wall,
 def add_wall_forces(state: ti.template(), prm, i, f, tau, lo, hi, v_wall, dt, update_history,
                     tangential: ti.template()):
     """f, tau plus the force and torque of the six walls on i, added wall by wall (as LAMMPS'
-    wall fixes do); lo/hi: wall coordinates [m] (vec3), v_wall: the walls' velocity [m/s]."""
+    wall fixes do); lo/hi: wall coordinates [m] (vec3), v_wall: the walls' velocity [m/s]. With
+    friction the walls i touches or holds a history with are visited in a loop that the compiler
+    keeps, so that the (long) tangential law is compiled once for all six."""
     ri = state.radius[i]
-    mask = state.wall_sheared[i] if ti.static(tangential) else 0
-    new_mask = mask
-    for k in ti.static(range(N_WALLS)):
-        fc, tor, s, touching = wall_contact(state, prm, i, k, lo, hi, v_wall, dt, update_history, tangential)
-        if touching:
-            f += fc
-            if ti.static(tangential):
-                tau -= ri * tor
-        if ti.static(tangential):
-            if touching or has_bit(mask, k):
-                state.wall_shear[i, k] = s
-                new_mask = with_bit(new_mask, k, s.any())
-    if ti.static(tangential):
-        if new_mask != mask:
-            state.wall_sheared[i] = new_mask
+    if ti.static(not tangential):
+        for k in ti.static(range(N_WALLS)):
+            fc, _, _, touching = wall_contact(state, prm, i, k, lo, hi, v_wall, dt, update_history, tangential)
+            if touching:
+                f += fc
+    else:
+        mask = state.wall_sheared[i]
+        active = mask & ((1 << N_WALLS) - 1)  # bit k: wall k touches i or may hold a history with it
+        for k in ti.static(range(N_WALLS)):
+            _, rsq = wall_separation(state.position[i], k, lo, hi)
+            if rsq <= ri * ri:
+                active |= 1 << k
+        if active != 0:
+            new_mask = mask
+            wall = 0
+            while (active >> wall) != 0:  # up to the highest active wall
+                if has_bit(active, wall):
+                    fc, tor, s, touching = wall_contact(state, prm, i, wall, lo, hi, v_wall, dt, update_history,
+                                                        tangential)
+                    if touching:
+                        f += fc
+                        tau -= ri * tor
+                    state.wall_shear[i, wall] = s
+                    new_mask = with_bit(new_mask, wall, s.any())
+                wall += 1
+            if new_mask != mask:
+                state.wall_sheared[i] = new_mask
     return f, tau
 
 
