@@ -19,11 +19,14 @@ calls gives bitwise the same trajectory. Two schedules run these operations:
   spin barriers. A particle's pair forces are complete once the owners of its pairs (the lower
   indices) have pushed, so each worker finishes its particles (second sweep, kicks, drift) in the
   same pass as their first sweep, while their data are in cache, except the *deferred* ones, which
-  have a partner in a lower slice; after a barrier all workers share out the deferred particles;
-  a second barrier ends the step (then the rotations, in a loop of their own). The slices are
-  split by work at each rebuild, plus corrections learned from the workers' waits at the first
-  barrier (every 16 steps a bound moves by 1/256 of a slice, shrinking the slice of the worker
-  that waited less, i.e. arrived last). The schedule changes which thread does what, never the
+  have a partner in a lower slice. A worker done with its slice does the first sweep of the
+  chunks left at the top of a slower worker's slice instead of waiting (they meet through
+  per-slice chunk counters). After a barrier all workers share out the second sweeps of the
+  deferred and the stolen particles; a second barrier ends the step (then the rotations, in a
+  loop of their own). The slices are split by work at each rebuild, plus corrections learned
+  from the workers (every 16 steps a bound moves by 1/256 of a slice, shrinking the slice that
+  lost more chunks to the others or, with none lost, of the worker that waited less at the
+  first barrier). The schedule changes which thread does what, never the
   arithmetic. Launching a parallel Taichi loop costs ~0.1 ms on small machines (waking the
   thread pool), a tenth of a step of a 20,000-sphere box; this schedule pays it once per call
   instead of twice per step.
@@ -121,7 +124,8 @@ class _Engine:
         # s + 1 could reach it before a slow worker has read it)
         self.rebuild_due = ti.field(ti.i32, shape=2)
         # load balance, since the last adjustment: [w * WAIT_STRIDE] worker w's polls at the first
-        # barrier, [w * WAIT_STRIDE + 1] the chunks other workers took from its slice
+        # barrier, [w * WAIT_STRIDE + 1] the chunks other workers took from its slice;
+        # [w * WAIT_STRIDE + 2] those chunks since the last even split
         self.waits = ti.field(ti.i64, shape=MAX_WORKERS * WAIT_STRIDE)
         self.sums = ti.field(ti.f64, shape=8)
         self.wall_force_sum = ti.Vector.field(3, ti.f64, shape=N_WALLS)
@@ -279,6 +283,7 @@ class _Engine:
         for w in range(n_workers):
             self.waits[w * WAIT_STRIDE] = 0
             self.waits[w * WAIT_STRIDE + 1] = 0
+            self.waits[w * WAIT_STRIDE + 2] = 0
             self.bound_offset[w] = 0
 
     @ti.func
@@ -312,11 +317,14 @@ class _Engine:
     @ti.func
     def _worker(self, w, n_workers, n_steps, pt: ti.template(), wt: ti.template()):
         """n_steps steps of worker w (of n_workers) on its slice of particles, bounds[w] ..
-        bounds[w + 1] - 1. Per step: the owned pair contacts of each particle, each followed at
-        once by its complete force, kicks and drift unless the particle is *deferred* (it has a
-        partner in a lower slice, whose owner may not have pushed yet); barrier; the deferred
-        particles, shared among all workers; barrier. The slices are split by work at each
-        rebuild, with the corrections of _rebalance."""
+        bounds[w + 1] - 1. Per step: chunk by chunk from the bottom of its slice, the owned pair
+        contacts of each particle, each followed at once by its complete force, kicks and drift
+        unless the particle is *deferred* (it has a partner in a lower slice, whose owner may not
+        have pushed yet); once its slice is taken, the owned pair contacts of the chunks left at
+        the top of the other slices (*stolen*: a faster worker helps instead of waiting);
+        barrier; the deferred and the stolen particles' second sweeps, shared among all workers;
+        barrier. The slices are split by work at each rebuild, with the corrections of
+        _rebalance."""
         if self._rendezvous(w, n_workers):
             steps = self.clock[0]
             passed = ti.cast(0, ti.i64)
@@ -366,7 +374,9 @@ class _Engine:
                     self._steal_chunks((w + dv) % n_workers, claims, pt)
                 passed, waited = self._barrier_counting(passed, n_workers)
                 self.waits[w * WAIT_STRIDE] += waited
-                self.waits[w * WAIT_STRIDE + 1] += self.stolen_chunks[claims + w * CLAIM_STRIDE]
+                robbed = self.stolen_chunks[claims + w * CLAIM_STRIDE]
+                self.waits[w * WAIT_STRIDE + 1] += robbed
+                self.waits[w * WAIT_STRIDE + 2] += robbed
                 if w == 0:  # every worker has read them: ready the counters of the next step
                     self.claimed[1 - parity] = 0
                     self.rebuild_due[1 - parity] = 0
@@ -484,9 +494,10 @@ class _Engine:
     @ti.func
     def _rebalance(self, n_workers):
         """Move each inner slice bound (and its correction to the split by work) by
-        1/BOUND_STEP_FRACTION of the mean slice on its two sides, toward the worker that polled
-        less at the first barrier over the last REBALANCE_STEPS steps (it arrived last: its slice
-        took longer); then restart the poll counts."""
+        1/BOUND_STEP_FRACTION of the mean slice on its two sides, toward the worker that lost
+        more chunks to the others over the last REBALANCE_STEPS steps or, with equal losses, that
+        polled less at the first barrier (it arrived last: its slice took longer); then restart
+        the counts."""
         for b in range(1, n_workers):
             lower = self.waits[(b - 1) * WAIT_STRIDE]
             upper = self.waits[b * WAIT_STRIDE]

@@ -5,6 +5,7 @@ import pytest
 import taichi as ti
 
 from taichigran import Simulation
+from taichigran.engine.simulation import WAIT_STRIDE
 from engine_cases import small_config
 
 
@@ -187,10 +188,11 @@ def test_workers_start_from_a_split_by_work(settled_pile):
 
 
 def test_load_balance_moves_the_bound_toward_the_slower_worker(settled_pile):
-    # a load-balance correction that leaves worker 0 an eighth of the particles: it waits at
-    # every barrier, and the correction grows by one step (n / 512 particles, at least 1) every
-    # 16 steps; the bound is the split by work plus the correction at every rebuild; the
-    # deferred particles follow it, and the trajectory is the one-worker one, bitwise
+    # a load-balance correction that leaves worker 0 an eighth of the particles: it steals the
+    # first sweep of worker 1's top chunks at every step, and the correction grows by one step
+    # (n / 512 particles, at least 1) every 16 steps; the bound is the split by work plus the
+    # correction at every rebuild; the deferred particles follow it, and the trajectory is the
+    # one-worker one, bitwise
     sim = settled_pile
     start = sim.get_checkpoint()
     sim.workers = 1
@@ -209,6 +211,8 @@ def test_load_balance_moves_the_bound_toward_the_slower_worker(settled_pile):
     sim.step(1024)
     moved = int(engine.bound_offset[1]) - offset
     assert 1024 // 16 * 3 // 4 <= moved <= 1024 // 16, moved
+    robbed = engine.waits.to_numpy()[2::WAIT_STRIDE]  # chunks taken from each slice by the others
+    assert robbed[0] == 0 < robbed[1], robbed[:2]
     deferred = engine.deferred.to_numpy()
     nl = sim.nlist.to_numpy()
     for i in range(sim.n):
