@@ -211,8 +211,10 @@ def test_load_balance_moves_the_bound_toward_the_slower_worker(settled_pile):
     sim.step(1024)
     moved = int(engine.bound_offset[1]) - offset
     assert 1024 // 16 * 3 // 4 <= moved <= 1024 // 16, moved
-    robbed = engine.waits.to_numpy()[2::WAIT_STRIDE]  # chunks taken from each slice by the others
-    assert robbed[0] == 0 < robbed[1], robbed[:2]
+    # chunks taken from each slice by the other worker: mostly from the large one (the small one
+    # can lose a few when its thread is held up)
+    robbed = engine.waits.to_numpy()[2::WAIT_STRIDE]
+    assert robbed[1] > 1024 and robbed[1] > 20 * robbed[0], robbed[:2]
     deferred = engine.deferred.to_numpy()
     nl = sim.nlist.to_numpy()
     for i in range(sim.n):
