@@ -419,12 +419,13 @@ class _Engine:
         stolen_chunks). A chunk's first sweep reads only the partners j > i, none of which has
         drifted yet, and v's second sweeps below them read none of them."""
         vb = ti.atomic_or(self.bounds[v], 0)
-        n_chunks = (ti.atomic_or(self.bounds[v + 1], 0) - vb + OWN_CHUNK - 1) // OWN_CHUNK
+        ve = ti.atomic_or(self.bounds[v + 1], 0)
+        n_chunks = (ve - vb + OWN_CHUNK - 1) // OWN_CHUNK
         c = claims + v * CLAIM_STRIDE
         while ti.atomic_or(self.chunk_claims[c], 0) < n_chunks:
             if ti.atomic_add(self.chunk_claims[c], 1) < n_chunks:
                 k = n_chunks - 1 - ti.atomic_add(self.stolen_chunks[c], 1)
-                for i in range(vb + k * OWN_CHUNK, ti.min(vb + (k + 1) * OWN_CHUNK, self.bounds[v + 1])):
+                for i in range(vb + k * OWN_CHUNK, ti.min(vb + (k + 1) * OWN_CHUNK, ve)):
                     self._owned_forces_particle(i, 1, pt)
 
     @ti.func
