@@ -4,7 +4,10 @@ The benchmark state is a settled packing of the paper's spheres (frictionless se
 dt = 1e-6 s, cached under ~/.cache/taichigran); larger N tile it side by side in x and y (each
 copy keeps a radius from its walls, so the tiles do not overlap). The box is shaken at
 A = 3e-5 m, f = 100 Hz with dt = 1e-7 s, as in the paper, for xmu = 0 and 0.1 (pair and walls).
-Compilation and warm-up steps are timed separately from the measured steps.
+Compilation and warm-up steps are timed separately from the measured steps. The timed steps
+are split into ``--rounds`` rounds (default 3); with ``--vs-lammps`` each of our rounds is
+followed by a LAMMPS round on the same state, so that both engines sample the same minutes of a
+noisy machine. ms/step is the total time over all rounds; the per-round ratios are printed too.
 
 The Verlet skin is a performance setting (the trajectory is bitwise the same for every skin):
 taichigran runs with its default (0.03 d), LAMMPS with ``--lammps-skin`` (default 0.1 d, which
@@ -119,7 +122,7 @@ def time_engine(packing: dict, xmu: float, steps: int, warmup: int, arch: str, t
         "engine": "taichigran", "n": n, "xmu": xmu, "steps": steps, "seconds": elapsed,
         "ms_per_step": 1e3 * elapsed / steps, "compile_and_setup_s": t_compile,
         "particle_steps_per_s": n * steps / elapsed,
-        "simulated_s_per_hour": 3600.0 / (elapsed / steps) * cfg.run.dt,
+        "simulated_s_per_hour": 3600.0 / (elapsed / steps) * cfg.run.dt, "dt": cfg.run.dt,
         "schedule": f"{sim.workers} workers" if sim.workers else "per-step kernels", "backend": sim.device["backend"],
         "bytes_per_particle": field_bytes(sim) / n, "rebuilds": sim.nlist.rebuilds, "skin": cfg.skin,
         "contacts_per_particle": sim.coordination_number(), "state": state, "cfg": cfg,
@@ -142,8 +145,23 @@ def time_lammps(engine_result: dict, steps: int, warmup: int, threads: int, skin
         "engine": f"LAMMPS {r.get('version', '')}", "n": n, "xmu": engine_result["xmu"], "steps": steps,
         "seconds": r["seconds"], "ms_per_step": 1e3 * r["seconds_per_step"],
         "particle_steps_per_s": r["particle_steps_per_second"],
-        "simulated_s_per_hour": 3600.0 / r["seconds_per_step"] * cfg.run.dt, "skin": skin,
+        "simulated_s_per_hour": 3600.0 / r["seconds_per_step"] * cfg.run.dt, "skin": skin, "dt": cfg.run.dt,
     }
+
+
+def combine_rounds(runs: list) -> dict:
+    """One result from the rounds of a case: totals over the rounds (steps, seconds and what
+    follows from them), the first round's compile time, the rest from the last round."""
+    out = dict(runs[-1])
+    steps = sum(r["steps"] for r in runs)
+    seconds = sum(r["seconds"] for r in runs)
+    out.update(steps=steps, seconds=seconds, ms_per_step=1e3 * seconds / steps,
+               particle_steps_per_s=out["n"] * steps / seconds,
+               simulated_s_per_hour=3600.0 / (seconds / steps) * out["dt"],
+               rounds=len(runs), round_ms_per_step=[r["ms_per_step"] for r in runs])
+    if "compile_and_setup_s" in runs[0]:
+        out["compile_and_setup_s"] = runs[0]["compile_and_setup_s"]
+    return out
 
 
 def peak_rss_bytes() -> int:
@@ -156,6 +174,8 @@ def register(subparsers) -> None:
     p.add_argument("--n", type=int, default=PAPER_N, help="particles (default 20000)")
     p.add_argument("--steps", type=int, default=2000, help="timed steps per case (default 2000)")
     p.add_argument("--warmup", type=int, default=200, help="untimed steps after compilation (default 200)")
+    p.add_argument("--rounds", type=int, default=3,
+                   help="split the timed steps into this many rounds, alternating with LAMMPS' (default 3)")
     p.add_argument("--arch", default="cpu", help="Taichi backend: cpu, gpu, cuda, vulkan (default cpu)")
     p.add_argument("--threads", type=int, default=0, help="CPU threads (0 = all cores)")
     p.add_argument("--xmu", default="0,0.1", help="comma-separated friction coefficients (default 0,0.1)")
@@ -183,6 +203,8 @@ def main(args) -> int:
     scaling = _parse_list(args.scaling, int, "scaling")
     if args.n < 2 or args.steps < 1 or any(n < 2 for n in scaling):
         raise InputError("bench needs --n >= 2 and --steps >= 1")
+    if not 1 <= args.rounds <= args.steps:
+        raise InputError(f"--rounds must be between 1 and --steps ({args.steps}), got {args.rounds}")
     if not args.lammps_skin > 0:
         raise InputError(f"--lammps-skin must be > 0 (particle diameters), got {args.lammps_skin:g}")
     if args.vs_lammps:
@@ -196,13 +218,20 @@ def main(args) -> int:
     rows = []
     packing = packing_for(args.n, base_n, args.arch, args.threads, log)
     for xmu in xmus:
-        ours = time_engine(packing, xmu, args.steps, args.warmup, args.arch, args.threads)
-        row = dict(ours)
+        ours_rounds, lammps_rounds = [], []
+        for r in range(args.rounds):
+            steps = args.steps // args.rounds + (1 if r < args.steps % args.rounds else 0)
+            ours = time_engine(packing, xmu, steps, args.warmup, args.arch, args.threads)
+            ours_rounds.append(ours)
+            if args.vs_lammps:
+                lammps_rounds.append(time_lammps(ours, steps, args.warmup, threads,
+                                                 args.lammps_skin * ours["cfg"].particles.diameter))
+        row = combine_rounds(ours_rounds)
         if args.vs_lammps:
-            theirs = time_lammps(ours, args.steps, args.warmup, threads,
-                                 args.lammps_skin * ours["cfg"].particles.diameter)
+            theirs = combine_rounds(lammps_rounds)
             row["lammps"] = theirs
-            row["ratio"] = theirs["ms_per_step"] / ours["ms_per_step"]
+            row["ratio"] = theirs["ms_per_step"] / row["ms_per_step"]
+            row["round_ratios"] = [b / a for a, b in zip(row["round_ms_per_step"], theirs["round_ms_per_step"])]
         rows.append(row)
 
     table = Table(title=f"taichigran bench: {platform.node()} · {os.cpu_count()} cores · {threads} threads · arch {args.arch}")
@@ -224,6 +253,11 @@ def main(args) -> int:
             table.add_row(lam["engine"], str(lam["n"]), f"{lam['xmu']:g}", f"{lam['skin'] / d:.2g}", f"{lam['ms_per_step']:.3f}",
                           f"{lam['particle_steps_per_s']:.3g}", f"{lam['simulated_s_per_hour']:.3g}", "", "")
     console.print(table)
+    if args.vs_lammps and args.rounds > 1:
+        for row in rows:
+            console.print(f"xmu = {row['xmu']:g}: speed-up per round " +
+                          ", ".join(f"{q:.2f}x" for q in row["round_ratios"]) +
+                          f" (median {float(np.median(row['round_ratios'])):.2f}x)")
     console.print(f"fields: {rows[0]['bytes_per_particle']:.0f} bytes/particle; "
                   f"process peak RSS {peak_rss_bytes() / 1e6:.0f} MB; "
                   f"contacts/particle {rows[0]['contacts_per_particle']:.2f}")

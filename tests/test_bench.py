@@ -34,6 +34,9 @@ def test_bench_reports_sane_numbers(tmp_path):
         assert c["simulated_s_per_hour"] == pytest.approx(3600 / (c["seconds"] / c["steps"]) * 1e-7)
         assert 100 < c["bytes_per_particle"] < 2048
         assert c["contacts_per_particle"] > 3  # a settled bed, not a gas
+        # the 40 timed steps ran in 3 rounds (14 + 13 + 13): totals over the rounds
+        assert c["rounds"] == 3 and len(c["round_ms_per_step"]) == 3
+        assert min(c["round_ms_per_step"]) <= c["ms_per_step"] <= max(c["round_ms_per_step"])
     assert "ms/step" in stdout
     # the settled packing is cached: a second run does not rebuild it
     again, stdout2 = run_bench(tmp_path, "--xmu", "0")
@@ -46,11 +49,17 @@ def test_bench_against_lammps_prints_the_ratio(tmp_path):
     case = result["cases"][0]
     assert case["lammps"]["ms_per_step"] > 0
     assert case["ratio"] == pytest.approx(case["lammps"]["ms_per_step"] / case["ms_per_step"])
+    # each of our rounds was followed by a LAMMPS round of the same length
+    assert case["lammps"]["steps"] == case["steps"] == 40 and case["lammps"]["rounds"] == 3
+    assert case["round_ratios"] == pytest.approx(
+        [b / a for a, b in zip(case["round_ms_per_step"], case["lammps"]["round_ms_per_step"])])
+    assert "speed-up per round" in stdout
     assert "LAMMPS" in stdout and "speed-up" in stdout
 
 
-def test_bench_rejects_bad_options(tmp_path):
-    proc = subprocess.run([sys.executable, "-m", "taichigran", "bench", "--xmu", "zero"],
+@pytest.mark.parametrize("option, value", [("--xmu", "zero"), ("--rounds", "0")])
+def test_bench_rejects_bad_options(tmp_path, option, value):
+    proc = subprocess.run([sys.executable, "-m", "taichigran", "bench", option, value],
                           capture_output=True, text=True, timeout=120)
     assert proc.returncode == 2
-    assert proc.stderr.strip().count("\n") == 0 and "--xmu" in proc.stderr
+    assert proc.stderr.strip().count("\n") == 0 and option in proc.stderr
