@@ -4,8 +4,7 @@ One ``@ti.func`` serves both the particle-particle and the particle-wall contact
 section 2); the wall is the partner j of infinite mass (m_eff = m_i, r_j = 0). The arithmetic
 follows LAMMPS' source statement for statement, except three rearrangements that shorten the
 chain of dependent operations from the contact's data to the Coulomb test, so that the
-processor overlaps more consecutive contacts (13 % fewer cycles per frictional step,
-measured): 1/r = r (1/r^2) (a multiplication after the square root instead of a division);
+processor overlaps more consecutive contacts (frictional steps 10-11 % shorter in A/B runs): 1/r = r (1/r^2) (a multiplication after the square root instead of a division);
 w x del = (r_omega x del) / r (the cross product does not wait for 1/r); and the history is
 projected onto the tangent plane with the normal part of the old history, s - ((s . n) n),
 before the increment v_tr dt is added (LAMMPS projects the sum; v_tr . n is zero up to
