@@ -4,11 +4,12 @@ One ``@ti.func`` serves both the particle-particle and the particle-wall contact
 section 2); the wall is the partner j of infinite mass (m_eff = m_i, r_j = 0). The arithmetic
 follows LAMMPS' source statement for statement, except three rearrangements that shorten the
 chain of dependent operations from the contact's data to the Coulomb test, so that the
-processor overlaps more consecutive contacts (frictional steps 10-11 % shorter in A/B runs): 1/r = r (1/r^2) (a multiplication after the square root instead of a division);
-w x del = (r_omega x del) / r (the cross product does not wait for 1/r); and the history is
-projected onto the tangent plane with the normal part of the old history, s - ((s . n) n),
-before the increment v_tr dt is added (LAMMPS projects the sum; v_tr . n is zero up to
-round-off, so only a round-off-sized term differs). The two agree to round-off. The engine
+processor overlaps more consecutive contacts (frictional steps 10-11 % shorter in A/B runs):
+1/r = r (1/r^2) (a multiplication after the square root instead of a division);
+w x del = (r_omega x del) / r (the cross product does not wait for 1/r); and the history's
+normal part (s . n) n is taken from the old history, before the increment v_tr dt is added
+(LAMMPS projects the sum; v_tr . n is zero up to round-off, so only a round-off-sized term
+differs). The two agree to round-off. The engine
 evaluates each pair once (by its owner, see :mod:`taichigran.engine.forces`) and gives the
 partner exactly -F and the same torque vector, so momentum is conserved to round-off.
 """
