@@ -146,13 +146,14 @@ def add_wall_forces(state: ti.template(), prm, i, f, tau, lo, hi, v_wall, dt, up
                 f += fc
     else:
         mask = state.wall_sheared[i]
-        active = mask & ((1 << N_WALLS) - 1)  # bit k: wall k touches i or may hold a history with it
+        history = mask & ((1 << N_WALLS) - 1)  # bit k: wall k may hold a history with i (-1: any)
+        active = history  # bit k: wall k touches i or may hold a history with it
         for k in ti.static(range(N_WALLS)):
             _, rsq = wall_separation(state.position[i], k, lo, hi)
             if rsq <= ri * ri:
                 active |= 1 << k
         if active != 0:
-            new_mask = mask
+            new_mask = history  # the walls visited below set or clear their bits; no others are set
             wall = 0
             while (active >> wall) != 0:  # up to the highest active wall
                 if has_bit(active, wall):
