@@ -5,7 +5,7 @@ import pytest
 
 from taichigran import Simulation
 from taichigran.errors import InputError
-from engine_cases import small_config, sphere_mass
+from support.engine_cases import small_config, sphere_mass
 
 
 def test_insertion_is_random_and_non_overlapping():

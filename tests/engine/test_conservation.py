@@ -4,7 +4,7 @@ import numpy as np
 import pytest
 
 from taichigran import Simulation
-from engine_cases import small_config
+from support.engine_cases import small_config
 
 
 def elastic_energy(s, cfg, lo, hi):

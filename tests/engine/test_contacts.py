@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 from taichigran import Simulation
-from engine_cases import small_config, sphere_mass
+from support.engine_cases import small_config, sphere_mass
 
 
 def damped_oscillator(k, gamma, m_eff):

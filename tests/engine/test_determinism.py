@@ -6,7 +6,7 @@ import taichi as ti
 
 from taichigran import Simulation
 from taichigran.engine.simulation import WAIT_STRIDE
-from engine_cases import small_config
+from support.engine_cases import small_config
 
 
 def frictional_pile(n=120, seed=5, **over):

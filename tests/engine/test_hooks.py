@@ -5,7 +5,7 @@ import pytest
 import taichi as ti
 
 from taichigran import Simulation
-from engine_cases import small_config, sphere_mass
+from support.engine_cases import small_config, sphere_mass
 
 
 def test_a_force_hook_adds_a_per_particle_force():

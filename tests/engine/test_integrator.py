@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 from taichigran import Simulation
-from engine_cases import small_config
+from support.engine_cases import small_config
 
 
 def axis_angle_quaternion(axis, angle):

@@ -4,15 +4,13 @@ The same small polydisperse frictional packing (60 spheres, pair xmu = 0.1, fric
 LAMMPS 22Jul2025 scales the wall kt by the contact radius, see MODEL.md section 2) in the box
 shaken at A = 3e-5 m, 100 Hz, with gravity, runs 400 steps of 1e-7 s in our engine, in LAMMPS
 (pair gran/hooke/history, six wiggling fix wall/gran, fix nve/sphere) and in the numpy
-transcription of MODEL.md (tests/reference/dem_numpy.py, itself checked against LAMMPS in
+transcription of MODEL.md (tests/support/dem_numpy.py, itself checked against LAMMPS in
 tests/io/test_lammps_reference.py). Positions must agree to round-off relative to the box,
 velocities and angular velocities relative to their scale. The reference comparison needs no
 LAMMPS and runs everywhere.
 """
 
 import math
-import pathlib
-import sys
 
 import numpy as np
 import pytest
@@ -22,9 +20,8 @@ pytest.importorskip("taichi")
 from taichigran import Simulation  # noqa: E402
 from taichigran.io import lammps as lmp_io  # noqa: E402
 
-sys.path.insert(0, str(pathlib.Path(__file__).resolve().parents[1] / "reference"))
-from dem_numpy import ReferenceDEM  # noqa: E402
-from small_box import small_box  # noqa: E402
+from support.dem_numpy import ReferenceDEM  # noqa: E402
+from support.small_box import small_box  # noqa: E402
 
 NSTEPS = 400
 POSITION_RTOL = 1e-12  # of the box edge

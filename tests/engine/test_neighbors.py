@@ -3,7 +3,7 @@
 import numpy as np
 
 from taichigran import Simulation
-from engine_cases import small_config
+from support.engine_cases import small_config
 
 
 def listed_pairs(sim) -> set:

@@ -1,7 +1,6 @@
 """LAMMPS data files, dump files and extended XYZ: round trips, and LAMMPS itself reading our data
 file and writing a dump that read_dump gives back exactly."""
 
-import pathlib
 import subprocess
 import sys
 
@@ -11,8 +10,7 @@ import pytest
 from taichigran.errors import InputError
 from taichigran.io import lammps as lmp_io
 
-sys.path.insert(0, str(pathlib.Path(__file__).resolve().parents[1] / "reference"))
-from small_box import small_box  # noqa: E402
+from support.small_box import small_box  # noqa: E402
 
 needs_lammps = pytest.mark.skipif(not lmp_io.lammps_available(), reason=lmp_io.INSTALL_HINT)
 

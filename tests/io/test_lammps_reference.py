@@ -1,4 +1,4 @@
-"""The numpy transcription of MODEL.md (tests/reference/dem_numpy.py) against LAMMPS itself.
+"""The numpy transcription of MODEL.md (tests/support/dem_numpy.py) against LAMMPS itself.
 
 The same 60-sphere polydisperse packing (pair friction 0.1, frictionless shaken walls, gravity)
 runs in LAMMPS 22Jul2025 (pair gran/hooke/history, six fix wall/gran with wiggle, fix
@@ -8,8 +8,6 @@ where LAMMPS is not installed, and the LAMMPS mapping of our shaking (phase, clo
 """
 
 import math
-import pathlib
-import sys
 
 import numpy as np
 import pytest
@@ -17,9 +15,8 @@ import pytest
 from taichigran.errors import InputError
 from taichigran.io import lammps as lmp_io
 
-sys.path.insert(0, str(pathlib.Path(__file__).resolve().parents[1] / "reference"))
-from dem_numpy import ReferenceDEM  # noqa: E402
-from small_box import small_box  # noqa: E402
+from support.dem_numpy import ReferenceDEM  # noqa: E402
+from support.small_box import small_box  # noqa: E402
 
 NSTEPS = 400
 

@@ -7,7 +7,7 @@ import pytest
 from taichigran.render.camera import Camera, fit_camera
 from taichigran.render.scene import Scene, parse_cut
 
-from render_fixtures import BACKGROUND, BOX, KNOWN_COLOR, KNOWN_POSITION, KNOWN_RADIUS, known_scene
+from support.render_fixtures import BACKGROUND, BOX, KNOWN_COLOR, KNOWN_POSITION, KNOWN_RADIUS, known_scene
 
 BG = np.round(np.array(BACKGROUND) * 255).astype(np.uint8)
 

@@ -12,7 +12,7 @@ from taichigran.errors import InputError
 from taichigran.render.backends import get_renderer
 from taichigran.render.frames import Trajectory
 
-from render_fixtures import write_trajectory
+from support.render_fixtures import write_trajectory
 
 
 @pytest.fixture(scope="module")

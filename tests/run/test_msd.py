@@ -5,7 +5,7 @@ import pytest
 
 from taichigran.run.msd import MSDAccumulator, displacements, log_spaced_steps, quaternion_rotation_sq
 
-from quaternions import quat_mul, rotation_matrix  # noqa: F401
+from support.quaternions import quat_mul, rotation_matrix  # noqa: F401
 
 
 def synthetic_run(rng, n=20, steps=300, dt=1e-6):

@@ -11,7 +11,7 @@ from taichigran.io.checkpoint import load_checkpoint
 from taichigran.io.h5md import TrajectoryReader
 from taichigran.run.runner import Run, RunDirectoryLock
 
-from quaternions import rotation_matrix
+from support.quaternions import rotation_matrix
 
 
 def tiny(**over) -> Config:
