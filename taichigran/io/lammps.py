@@ -51,6 +51,9 @@ INSTALL_HINT = "install LAMMPS' Python module with: pip install lammps mpich"
 
 #: dump columns written by :func:`write_dump` and by the ``dump`` of :func:`input_script`
 DUMP_COLUMNS = ("id", "type", "x", "y", "z", "radius", "vx", "vy", "vz", "omegax", "omegay", "omegaz")
+#: the columns of a frame's orientation, unit quaternions (w, x, y, z) body -> lab: LAMMPS' names
+#: (``compute property/atom quatw quati quatj quatk``), which OVITO maps to its Orientation
+ORIENTATION_COLUMNS = ("quatw", "quati", "quatj", "quatk")
 
 _VECTORS = {
     "position": ("x", "y", "z"),
@@ -59,6 +62,7 @@ _VECTORS = {
     "force": ("fx", "fy", "fz"),
     "torque": ("tqx", "tqy", "tqz"),
     "unwrapped_position": ("xu", "yu", "zu"),
+    "orientation": ORIENTATION_COLUMNS,
 }
 
 
@@ -143,6 +147,111 @@ def write_data(path, state: dict, cfg, *, shaking: bool = True, box=None) -> Non
         )
     with open(path, "w") as fh:
         fh.write("\n".join(lines) + "\n")
+
+
+_DATA_HEADER = {"atoms": "atoms", "atom types": "atom_types", "xlo xhi": "x", "ylo yhi": "y",
+                "zlo zhi": "z", "xy xz yz": "tilt"}
+
+
+def _data_sections(path, lines) -> tuple[dict, dict]:
+    """(header, sections) of a LAMMPS data file's lines: header values by :data:`_DATA_HEADER`
+    name; sections {name: (comment after '#', [(line number, tokens)])}. A section starts at a
+    line whose first character is a letter; text after '#' is a comment."""
+    header, sections, current = {}, {}, None
+    for lineno, raw in enumerate(lines[1:], start=2):  # the first line is a title
+        text, _, comment = raw.partition("#")
+        tokens = text.split()
+        if not tokens:
+            continue
+        if tokens[0][0].isalpha() or tokens[0][0] == "_":
+            current = " ".join(tokens)
+            sections[current] = (comment.strip(), [])
+            continue
+        if current is not None:
+            sections[current][1].append((lineno, tokens))
+            continue
+        for key, name in _DATA_HEADER.items():
+            words = key.split()
+            if tokens[-len(words):] == words:
+                try:
+                    header[name] = [float(v) for v in tokens[:-len(words)]]
+                except ValueError:
+                    raise InputError(f"{path}:{lineno}: malformed header line {raw.strip()!r}") from None
+                break
+    return header, sections
+
+
+def read_data(path) -> dict:
+    """Read an ``atom_style sphere`` LAMMPS data file (``write_data`` output, ours or LAMMPS' own).
+
+    Atoms lines ``id type diameter density x y z [ix iy iz]`` (the optional image flags, and any
+    ``# ...`` comment, at the end of a line), an optional Velocities section ``id vx vy vz omegax
+    omegay omegaz``; other sections are skipped. Returns a dict with rows sorted by id: n, box
+    (3,2) [m], id, type (N,) int64, radius (N,) [m] (half the diameter), density (N,) [kg/m^3],
+    mass (N,) [kg] (density * 4 pi / 3 r^3, as LAMMPS computes it), position (N,3) [m] (as in the
+    file), image (N,3) int64 (zeros when absent), and velocity, angular_velocity (N,3) [m/s, 1/s]
+    when the file has a Velocities section. InputError (one line, naming the file) for a missing
+    or malformed file, a triclinic box, another atom style, or atoms without a diameter.
+    """
+    try:
+        with open(path) as fh:
+            lines = fh.read().splitlines()
+    except (OSError, UnicodeDecodeError) as exc:
+        raise InputError(f"cannot read LAMMPS data file {path}: {getattr(exc, 'strerror', None) or exc}") from None
+    header, sections = _data_sections(path, lines)
+    for label, name in _DATA_HEADER.items():
+        if name in ("atoms", "x", "y", "z") and name not in header:
+            raise InputError(f"{path}: not a LAMMPS data file (no '... {label}' header line)")
+    if any(header.get("tilt", [0.0])):
+        raise InputError(f"{path}: a triclinic box (xy xz yz = {header['tilt']}); the container is a rectangular box")
+    n = int(header["atoms"][0])
+    box = np.array([header[k][:2] for k in "xyz"], dtype=float)
+    if "Atoms" not in sections:
+        raise InputError(f"{path}: the data file has no Atoms section")
+    style, rows = sections["Atoms"]
+    if style and style.split()[0] != "sphere":
+        raise InputError(f"{path}: atom_style {style.split()[0]}: a run needs atom_style sphere "
+                         f"(id type diameter density x y z), for the particle diameters")
+    if len(rows) != n:
+        raise InputError(f"{path}: {len(rows)} Atoms lines for {n} atoms")
+    widths = {len(t) for _, t in rows}
+    if not widths <= {7, 10}:
+        lineno, tokens = next((ln, t) for ln, t in rows if len(t) not in (7, 10))
+        raise InputError(f"{path}:{lineno}: {len(tokens)} values in an Atoms line; atom_style sphere has "
+                         f"id type diameter density x y z [ix iy iz] (the file lacks diameters?)")
+    try:
+        atoms = np.array([[float(v) for v in t[:7]] for _, t in rows], dtype=float).reshape(n, 7)
+        image = np.array([[int(v) for v in t[7:10]] if len(t) == 10 else [0, 0, 0] for _, t in rows],
+                         dtype=np.int64).reshape(n, 3)
+    except ValueError as exc:
+        raise InputError(f"{path}: malformed Atoms line ({exc})") from None
+    ids = atoms[:, 0].astype(np.int64)
+    order = np.argsort(ids, kind="stable")
+    ids, atoms, image = ids[order], atoms[order], image[order]
+    if np.any(np.diff(ids) == 0):
+        raise InputError(f"{path}: atom id {int(ids[np.nonzero(np.diff(ids) == 0)[0][0]])} appears twice")
+    radius = 0.5 * atoms[:, 2]
+    if not np.all(radius > 0):
+        i = int(np.nonzero(~(radius > 0))[0][0])
+        raise InputError(f"{path}: atom {int(ids[i])} has diameter {atoms[i, 2]!r}; every sphere needs a positive diameter")
+    out = {
+        "n": n, "box": box, "id": ids, "type": atoms[:, 1].astype(np.int64), "radius": radius,
+        "density": atoms[:, 3], "mass": atoms[:, 3] * (4.0 * math.pi / 3.0 * radius * radius * radius),
+        "position": atoms[:, 4:7].copy(), "image": image,
+    }
+    if "Velocities" in sections:
+        _, vrows = sections["Velocities"]
+        if len(vrows) != n or any(len(t) != 7 for _, t in vrows):
+            raise InputError(f"{path}: the Velocities section needs {n} lines of id vx vy vz omegax omegay omegaz")
+        try:
+            vel = np.array([[float(v) for v in t] for _, t in vrows], dtype=float)
+        except ValueError as exc:
+            raise InputError(f"{path}: malformed Velocities line ({exc})") from None
+        vel = vel[np.argsort(vel[:, 0], kind="stable")]
+        if not np.array_equal(vel[:, 0].astype(np.int64), ids):
+            raise InputError(f"{path}: the Velocities section's ids differ from the Atoms section's")
+        out["velocity"], out["angular_velocity"] = vel[:, 1:4], vel[:, 4:7]
+    return out
 
 
 # ---------------------------------------------------------------------------------------------
@@ -269,6 +378,33 @@ def input_script(cfg, data_file, nsteps: int, *, shaking: bool = True, shaking_t
 # running LAMMPS in-process
 # ---------------------------------------------------------------------------------------------
 _lammps_class = None
+_LIBMPI_NAMES = ("libmpi.so.12", "libmpi.so", "libmpi.12.dylib", "libmpi.dylib")
+
+
+def _mpich_library() -> str | None:
+    """The path of the ``mpich`` wheel's libmpi, or None. The wheel installs it into the data
+    folder of its environment (``sys.prefix/lib`` for a virtual environment or a system install,
+    ``site.USER_BASE/lib`` for ``pip install --user``), a folder the dynamic loader does not search,
+    and LAMMPS' library links to it by name: it must be loaded before ``import lammps``, unless the
+    user sets LD_LIBRARY_PATH."""
+    import importlib.metadata
+    import site
+
+    try:
+        files = importlib.metadata.distribution("mpich").files or []
+        found = {os.path.basename(str(f)): str(f.locate()) for f in files
+                 if os.path.basename(str(f)) in _LIBMPI_NAMES}
+    except importlib.metadata.PackageNotFoundError:
+        found = {}
+    for name in _LIBMPI_NAMES:
+        if name in found and os.path.exists(found[name]):
+            return os.path.realpath(found[name])
+    for folder in (sys.prefix, getattr(site, "USER_BASE", None) or ""):
+        for name in _LIBMPI_NAMES:
+            candidate = os.path.join(folder, "lib", name)
+            if folder and os.path.exists(candidate):
+                return candidate
+    return None
 
 
 def _import_lammps():
@@ -276,12 +412,10 @@ def _import_lammps():
     global _lammps_class
     if _lammps_class is not None:
         return _lammps_class
-    for lib in ("libmpi.so.12", "libmpi.so"):
-        candidate = os.path.join(sys.prefix, "lib", lib)
-        if os.path.exists(candidate):
-            with contextlib.suppress(OSError):
-                ctypes.CDLL(candidate, mode=ctypes.RTLD_GLOBAL)
-            break
+    libmpi = _mpich_library()
+    if libmpi is not None:
+        with contextlib.suppress(OSError):
+            ctypes.CDLL(libmpi, mode=ctypes.RTLD_GLOBAL)
     try:
         from lammps import lammps
     except Exception as exc:  # ImportError, or OSError from a missing libmpi
@@ -463,11 +597,11 @@ def _frame_columns(frame: dict) -> tuple[list[str], list[np.ndarray]]:
     if "radius" in frame:
         names.append("radius")
         cols.append(np.asarray(frame["radius"], dtype=float))
-    for key in ("velocity", "angular_velocity"):
+    for key in ("velocity", "angular_velocity", "orientation"):
         if key in frame and frame[key] is not None:
             a = np.asarray(frame[key], dtype=float)
             names += list(_VECTORS[key])
-            cols += [a[:, 0], a[:, 1], a[:, 2]]
+            cols += [a[:, k] for k in range(len(_VECTORS[key]))]
     for key, a in frame.get("extra", {}).items():
         names.append(key)
         cols.append(np.asarray(a))
@@ -482,8 +616,9 @@ def write_dump(path, frames, *, append: bool = False) -> None:
 
     frames: an iterable of dicts with step (int), box (3,2) bounds [m], position (N,3) [m] and,
     optional, time [s], radius (N,) [m], velocity (N,3) [m/s], angular_velocity (N,3) [1/s],
-    id (N,) LAMMPS ids (default 1..N), type (N,) (default 1), extra {column name: (N,) array}.
-    Columns: id type x y z radius vx vy vz omegax omegay omegaz, 17 significant digits;
+    orientation (N,4) unit quaternions (w, x, y, z) body -> lab, id (N,) LAMMPS ids (default
+    1..N), type (N,) (default 1), extra {column name: (N,) array}. Columns: id type x y z radius
+    vx vy vz omegax omegay omegaz quatw quati quatj quatk (those present), 17 significant digits;
     ``ITEM: TIME`` is written when a frame has a time. append: add to an existing file.
     """
     with open(path, "a" if append else "w") as fh:
@@ -526,7 +661,8 @@ def read_dump(path) -> list[dict]:
     Returns one dict per frame: step (int), time (float, if the file has ``ITEM: TIME``), box (3,2)
     [xlo xhi; ylo yhi; zlo zhi] (tilt factors, if any, under ``tilt``), n, columns (names in file
     order), one float64 (N,) array per column (int64 for id, type) with rows sorted by id, and the
-    (N,3) arrays position, velocity, angular_velocity, force, torque where their columns exist.
+    (N,3) arrays position, velocity, angular_velocity, force, torque, unwrapped_position and the
+    (N,4) orientation (quatw quati quatj quatk) where their columns exist.
     """
     frames = []
     try:
@@ -600,16 +736,22 @@ _XYZ_PROPERTIES = (  # (key in frame, xyz property name, type, components)
     ("radius", "radius", "R", 1),
     ("velocity", "velo", "R", 3),
     ("angular_velocity", "omega", "R", 3),
+    ("orientation", "orientation", "R", 4),
 )
 XYZ_SPECIES = "X"  # a placeholder element (ASE: dummy atom); OVITO sizes particles by Radius
+#: the component order of the extended XYZ ``orientation`` property: OVITO's (x, y, z, w), i.e.
+#: columns 1, 2, 3, 0 of our (w, x, y, z) quaternions
+XYZ_QUATERNION_ORDER = (1, 2, 3, 0)
 
 
 def write_xyz(path, frames, *, append: bool = False) -> None:
     """Write frames as extended XYZ (OVITO, ASE): per frame a count line, then a comment line
     ``Lattice="Lx 0 0 0 Ly 0 0 0 Lz" Origin="xlo ylo zlo" Properties=id:I:1:species:S:1:pos:R:3:
-    radius:R:1:velo:R:3:omega:R:3 Time=t Timestep=k pbc="F F F"``, then one line per particle
-    (species "X"; OVITO maps id, pos, radius, velo to its standard properties). frames: dicts as for :func:`write_dump` (box (3,2), position, optional radius,
-    velocity, angular_velocity, id (default 1..N), step, time)."""
+    radius:R:1:velo:R:3:omega:R:3:orientation:R:4 Time=t Timestep=k pbc="F F F"`` (the properties
+    present), then one line per particle (species "X"; OVITO maps id, pos, radius, velo, omega and
+    orientation to its standard properties; orientation is written in OVITO's order x y z w). frames: dicts as for :func:`write_dump` (box (3,2),
+    position, optional radius, velocity, angular_velocity, orientation, id (default 1..N), step,
+    time)."""
     with open(path, "a" if append else "w") as fh:
         for frame in frames:
             x = np.asarray(frame["position"], dtype=float)
@@ -618,9 +760,11 @@ def write_xyz(path, frames, *, append: bool = False) -> None:
             L = box[:, 1] - box[:, 0]
             data = {"id": np.asarray(frame.get("id", np.arange(1, n + 1)), dtype=np.int64),
                     "species": None, "position": x}
-            for key in ("radius", "velocity", "angular_velocity"):
+            for key in ("radius", "velocity", "angular_velocity", "orientation"):
                 if frame.get(key) is not None:
                     data[key] = np.asarray(frame[key], dtype=float).reshape(n, -1)
+            if "orientation" in data:
+                data["orientation"] = data["orientation"][:, XYZ_QUATERNION_ORDER]
             props, cols = [], []
             for key, name, typ, ncomp in _XYZ_PROPERTIES:
                 if key not in data:
@@ -668,7 +812,8 @@ def read_xyz(path) -> list[dict]:
     """Read extended XYZ frames written by :func:`write_xyz` (or any file with a Lattice and a
     Properties key). Returns dicts: step, time (if present), box (3,2), n, and one array per
     property under our names (id, species, position, radius, velocity, angular_velocity from
-    omega; others under their own names), rows in file order."""
+    omega, orientation (w, x, y, z) from OVITO's x y z w; others under their own names), rows in
+    file order."""
     frames = []
     try:
         fh = open(path)
@@ -708,6 +853,8 @@ def read_xyz(path) -> list[dict]:
                 continue
             a = np.array(block, dtype=np.int64 if typ == "I" else float)
             frame[key] = a[:, 0] if ncomp == 1 else a
+        if "orientation" in frame:
+            frame["orientation"] = frame["orientation"][:, np.argsort(XYZ_QUATERNION_ORDER)]
         frames.append(frame)
         pos += 2 + n
     return frames
