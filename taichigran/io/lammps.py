@@ -254,6 +254,31 @@ def read_data(path) -> dict:
     return out
 
 
+def file_kind(path) -> str | None:
+    """"data" for a LAMMPS data file, "dump" for a LAMMPS dump text file, None for anything else
+    (judged from the first 8 KiB: a dump starts with ``ITEM:``, a data file has a title line and
+    then an ``N atoms`` header line)."""
+    try:
+        with open(path, "rb") as fh:
+            head = fh.read(8192)
+    except OSError:
+        return None
+    if b"\0" in head:
+        return None
+    try:
+        lines = head.decode("utf-8", errors="strict").splitlines()
+    except UnicodeDecodeError:
+        return None
+    body = [line.strip() for line in lines if line.strip()]
+    if body and body[0].startswith("ITEM:"):
+        return "dump"
+    for line in lines[1:]:
+        tokens = line.partition("#")[0].split()
+        if len(tokens) == 2 and tokens[1] == "atoms" and tokens[0].isdigit():
+            return "data"
+    return None
+
+
 # ---------------------------------------------------------------------------------------------
 # input script
 # ---------------------------------------------------------------------------------------------

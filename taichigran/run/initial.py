@@ -1,6 +1,7 @@
 """``initial.from``: start a run from a configuration saved by an earlier run.
 
-The source is a run directory (its ``trajectory.h5``), a trajectory file, or a checkpoint file.
+The source is a run directory (its ``trajectory.h5``), a trajectory file, a checkpoint file, or
+a LAMMPS data or dump file (:mod:`taichigran.run.initial_lammps`).
 ``initial.at_packing_fraction`` > 0 picks the first stored frame whose packing fraction (centres'
 definition, computed from the stored positions) reaches it; 0 picks the last stored state. The
 new run then applies its own config (contact parameters, friction, shaking) from shaking time 0.
@@ -40,7 +41,8 @@ class InitialState:
 
 
 def resolve_source(path: str) -> tuple[str, str]:
-    """(kind, file) of an ``initial.from`` path: kind is "trajectory" or "checkpoint"."""
+    """(kind, file) of an ``initial.from`` path: kind is "trajectory", "checkpoint", or
+    "lammps-data" / "lammps-dump" (see :mod:`taichigran.run.initial_lammps`)."""
     from ..io.h5md import open_readonly
 
     path = os.path.expanduser(path)
@@ -52,6 +54,11 @@ def resolve_source(path: str) -> tuple[str, str]:
         raise InputError(f"initial.from = {path}: the folder holds neither trajectory.h5 nor checkpoint.h5")
     if not os.path.exists(path):
         raise InputError(f"initial.from = {path}: no such run directory or file")
+    from .initial_lammps import lammps_kind
+
+    kind = lammps_kind(path)
+    if kind is not None:
+        return kind, path
     try:
         with open_readonly(path) as f:
             if "h5md" in f:
@@ -61,7 +68,8 @@ def resolve_source(path: str) -> tuple[str, str]:
     except OSError as exc:
         first = str(exc).strip().splitlines()[0] if str(exc).strip() else type(exc).__name__
         raise InputError(f"initial.from = {path} is not a readable HDF5 file, corrupt or truncated ({first})") from None
-    raise InputError(f"initial.from = {path} is neither a taichigran trajectory nor a checkpoint")
+    raise InputError(f"initial.from = {path} is neither a taichigran trajectory nor a checkpoint "
+                     f"(nor a LAMMPS data or dump file)")
 
 
 def load_initial_state(cfg: Config) -> InitialState:
@@ -97,7 +105,7 @@ def load_initial_state(cfg: Config) -> InitialState:
                          orientation=fr.orientation, radius=tr.radius)
             t_src, phi = fr.time, float(phis[i])
             where = f"frame {i} (t = {t_src:.6g} s) of {path}"
-    else:
+    elif kind == "checkpoint":
         from ..io.checkpoint import load_checkpoint
 
         ck = load_checkpoint(path)
@@ -110,6 +118,10 @@ def load_initial_state(cfg: Config) -> InitialState:
         t_src = float(s.get("shaking_time", 0.0))
         state = {k: s[k] for k in ("position", "velocity", "angular_velocity", "orientation", "radius")}
         where = f"the checkpoint {path} (t = {t_src:.6g} s)"
+    else:
+        from .initial_lammps import load_lammps_source
+
+        state, w_src, wv_src, t_src, phi, where = load_lammps_source(path, kind, cfg)
 
     n = len(state["radius"])
     if n != cfg.particles.count:

@@ -1,6 +1,8 @@
 """LAMMPS data files, dump files and extended XYZ: round trips, and LAMMPS itself reading our data
 file and writing a dump that read_dump gives back exactly."""
 
+import importlib.util
+import os
 import subprocess
 import sys
 
@@ -217,3 +219,18 @@ def test_write_data_checks_shapes(tmp_path):
     bad = dict(state, radius=state["radius"][:-1])
     with pytest.raises(InputError, match="radius"):
         lmp_io.write_data(tmp_path / "x.data", bad, cfg)
+
+
+@pytest.mark.skipif(importlib.util.find_spec("lammps") is None, reason=lmp_io.INSTALL_HINT)
+def test_lammps_loads_without_ld_library_path():
+    """The mpich wheel's libmpi lies outside the loader's search path; the loader finds it."""
+    env = {k: v for k, v in os.environ.items() if k != "LD_LIBRARY_PATH"}
+    code = (
+        "from taichigran.io import lammps as L\n"
+        "assert L._mpich_library() is not None\n"
+        "print(L.lammps_available(), L.lammps_version())\n"
+    )
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=120, env=env)
+    assert out.returncode == 0, out.stderr
+    available, version = out.stdout.split()
+    assert available == "True" and int(version) >= 20230208

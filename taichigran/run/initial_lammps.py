@@ -1,0 +1,134 @@
+"""``initial.from`` a LAMMPS file: a ``write_data`` file (``atom_style sphere``) or a frame of a
+``dump custom`` text file, for a packing settled in a LAMMPS study.
+
+The LAMMPS simulation box is taken as the container: its edge lengths must equal ``box.size``
+(to 1e-9 relative) and positions are shifted so that its lower corner is the container's origin
+(the box's zlo plays the source container offset w(t_src); its velocity w'(t_src) is taken as 0).
+Rows are sorted by atom id (the new run's particle i is the i-th smallest id). Needed from the
+file: positions and diameters (``radius`` or ``diameter`` column of a dump); velocities and
+angular velocities are kept where the file has them (else zero), orientations where a dump has
+``quatw quati quatj quatk`` (else the identity). A data file's densities must equal
+``particles.density``: the run computes the masses from it. A dump frame is chosen as for a
+taichigran trajectory: the first frame whose packing fraction (centres' definition) reaches
+``initial.at_packing_fraction``, else (0) the last frame.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from ..errors import InputError
+
+#: initial.from kinds handled here (resolve_source's kind -> io.lammps.file_kind)
+KINDS = {"lammps-data": "data", "lammps-dump": "dump"}
+_BOX_RTOL = 1e-9
+_DENSITY_RTOL = 1e-9
+
+
+def lammps_kind(path) -> str | None:
+    """"lammps-data" or "lammps-dump" for a LAMMPS file, else None."""
+    from ..io.lammps import file_kind
+
+    kind = file_kind(path)
+    return None if kind is None else f"lammps-{kind}"
+
+
+def _check_box(path, box, cfg, where: str) -> np.ndarray:
+    """The box's lower corner (3,) [m]; InputError unless its edges are ``box.size``."""
+    box = np.asarray(box, dtype=float)
+    edges = box[:, 1] - box[:, 0]
+    size = np.asarray(cfg.box.size, dtype=float)
+    if not np.allclose(edges, size, rtol=_BOX_RTOL, atol=0):
+        raise InputError(
+            f"initial.from = {path}: {where}'s box has edges {[float(f'{e:.9g}') for e in edges]} m, "
+            f"box.size is {list(cfg.box.size)} m (the LAMMPS box is taken as the container)"
+        )
+    return box[:, 0]
+
+
+def _dump_frame(path, target: float):
+    from ..analysis.packing import packing_fraction_centers
+    from ..io.lammps import read_dump
+
+    frames = read_dump(path)
+    if not frames:
+        raise InputError(f"initial.from = {path}: the dump file holds no frames")
+    positions = []
+    for k, fr in enumerate(frames):
+        positions.append(_dump_positions(path, fr, k))
+        if "radius" not in fr and "diameter" not in fr:
+            raise InputError(f"initial.from = {path}: dump frame {k} has no radius or diameter column "
+                             f"(columns {' '.join(fr['columns'])})")
+    radius = [fr["radius"] if "radius" in fr else 0.5 * fr["diameter"] for fr in frames]
+    phis = np.array([packing_fraction_centers(x, r) for x, r in zip(positions, radius)])
+    if target > 0:
+        hits = np.nonzero(phis >= target)[0]
+        if hits.size == 0:
+            best = int(np.argmax(phis))
+            raise InputError(f"initial.from = {path} never reaches packing fraction {target:g} "
+                             f"(highest {phis[best]:.4f} in frame {best}, step {frames[best]['step']})")
+        i = int(hits[0])
+    else:
+        i = len(frames) - 1
+    return frames[i], positions[i], radius[i], float(phis[i]), i
+
+
+def _dump_positions(path, fr: dict, k: int) -> np.ndarray:
+    """Positions (N,3) [m] from x y z, xu yu zu or the scaled xs ys zs."""
+    if "position" in fr:
+        return fr["position"]
+    if "unwrapped_position" in fr:
+        return fr["unwrapped_position"]
+    if all(c in fr for c in ("xs", "ys", "zs")):
+        box = fr["box"]
+        return box[:, 0] + np.stack([fr["xs"], fr["ys"], fr["zs"]], axis=1) * (box[:, 1] - box[:, 0])
+    raise InputError(f"initial.from = {path}: dump frame {k} has no positions (x y z, xu yu zu or xs ys zs columns)")
+
+
+def load_lammps_source(path, kind: str, cfg) -> tuple[dict, float, float, float, float, str]:
+    """(state, w_src, wv_src, t_src, packing fraction, description) of a LAMMPS ``initial.from``
+    file, as :func:`taichigran.run.initial.load_initial_state` takes them from a trajectory:
+    state {position, velocity, angular_velocity (N,3), orientation (N,4), radius (N,)} in the lab
+    frame of the file, w_src the box's zlo (x and y are shifted here by xlo, ylo), wv_src = 0,
+    t_src the dump's ``ITEM: TIME`` (else 0)."""
+    from ..analysis.packing import packing_fraction_centers
+
+    target = cfg.initial.at_packing_fraction
+    if KINDS[kind] == "data":
+        from ..io.lammps import read_data
+
+        d = read_data(path)
+        lo = _check_box(path, d["box"], cfg, "the data file")
+        density = cfg.particles.density
+        off = np.nonzero(~np.isclose(d["density"], density, rtol=_DENSITY_RTOL, atol=0))[0]
+        if off.size:
+            i = int(off[0])
+            raise InputError(f"initial.from = {path}: atom {int(d['id'][i])} has density {d['density'][i]:g} "
+                             f"kg/m^3, particles.density is {density:g} ({off.size} atoms differ)")
+        position, radius = d["position"], d["radius"]
+        phi = packing_fraction_centers(position, radius)
+        if target > 0 and phi < target:
+            raise InputError(f"initial.from = {path}: the data file's packing fraction {phi:.4f} is below {target:g}")
+        n = d["n"]
+        velocity = d.get("velocity", np.zeros((n, 3)))
+        angular_velocity = d.get("angular_velocity", np.zeros((n, 3)))
+        orientation, t_src = None, 0.0
+        where = f"the LAMMPS data file {path}"
+        if "velocity" not in d:
+            where += " (no Velocities section: at rest)"
+    else:
+        fr, position, radius, phi, i = _dump_frame(path, target)
+        lo = _check_box(path, fr["box"], cfg, f"dump frame {i}")
+        n = fr["n"]
+        velocity = fr.get("velocity", np.zeros((n, 3)))
+        angular_velocity = fr.get("angular_velocity", np.zeros((n, 3)))
+        orientation = fr.get("orientation")
+        t_src = float(fr.get("time", 0.0))
+        where = f"frame {i} (step {fr['step']}) of the LAMMPS dump {path}"
+    if orientation is None:
+        orientation = np.tile([1.0, 0.0, 0.0, 0.0], (n, 1))
+    position = np.array(position, dtype=np.float64)
+    position[:, :2] -= lo[:2]
+    state = dict(position=position, velocity=velocity, angular_velocity=angular_velocity,
+                 orientation=orientation, radius=radius)
+    return state, float(lo[2]), 0.0, t_src, float(phi), where
