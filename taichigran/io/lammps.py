@@ -233,7 +233,8 @@ def read_data(path) -> dict:
     radius = 0.5 * atoms[:, 2]
     if not np.all(radius > 0):
         i = int(np.nonzero(~(radius > 0))[0][0])
-        raise InputError(f"{path}: atom {int(ids[i])} has diameter {atoms[i, 2]!r}; every sphere needs a positive diameter")
+        raise InputError(f"{path}: atom {int(ids[i])} has diameter {atoms[i, 2]!r}; "
+                         f"every sphere needs a positive diameter")
     out = {
         "n": n, "box": box, "id": ids, "type": atoms[:, 1].astype(np.int64), "radius": radius,
         "density": atoms[:, 3], "mass": atoms[:, 3] * (4.0 * math.pi / 3.0 * radius * radius * radius),
@@ -774,9 +775,9 @@ def write_xyz(path, frames, *, append: bool = False) -> None:
     ``Lattice="Lx 0 0 0 Ly 0 0 0 Lz" Origin="xlo ylo zlo" Properties=id:I:1:species:S:1:pos:R:3:
     radius:R:1:velo:R:3:omega:R:3:orientation:R:4 Time=t Timestep=k pbc="F F F"`` (the properties
     present), then one line per particle (species "X"; OVITO maps id, pos, radius, velo, omega and
-    orientation to its standard properties; orientation is written in OVITO's order x y z w). frames: dicts as for :func:`write_dump` (box (3,2),
-    position, optional radius, velocity, angular_velocity, orientation, id (default 1..N), step,
-    time)."""
+    orientation to its standard properties; orientation is written in OVITO's order x y z w).
+    frames: dicts as for :func:`write_dump` (box (3,2), position, optional radius, velocity,
+    angular_velocity, orientation, id (default 1..N), step, time)."""
     with open(path, "a" if append else "w") as fh:
         for frame in frames:
             x = np.asarray(frame["position"], dtype=float)

@@ -30,7 +30,8 @@ def write_video(path: str, images, fps: float = 10.0, total: int | None = None, 
     try:
         import imageio.v2 as imageio
     except ImportError:
-        raise InputError("videos need imageio and imageio-ffmpeg: pip install 'taichigran[video]'") from None
+        raise InputError("videos need imageio and imageio-ffmpeg (taichigran's dependencies): "
+                         "pip install imageio imageio-ffmpeg") from None
     if suffix == ".gif":
         writer = imageio.get_writer(path, mode="I", duration=1000.0 / fps, loop=0)
     else:
