@@ -430,19 +430,30 @@ def load_preset(path: str | os.PathLike, overrides: dict | None = None) -> Confi
     path = resolve_preset_path(path)
     try:
         with open(path, "rb") as fh:
-            data = tomllib.load(fh)
+            raw = fh.read()
     except FileNotFoundError:
         raise InputError(f"preset not found: {path}") from None
     except IsADirectoryError:
         raise InputError(f"preset is a directory, not a TOML file: {path}") from None
-    except tomllib.TOMLDecodeError as exc:
-        raise InputError(f"malformed TOML in {path}: {exc}") from None
+    try:
+        text = raw.decode("utf-8")
     except UnicodeDecodeError:
         raise InputError(f"preset {path} is not UTF-8 text") from None
-    cfg = from_dict(data)
+    cfg = config_from_toml(text, path)
     if overrides:
         cfg = cfg.replace(overrides)
     return cfg
+
+
+def config_from_toml(text: str, source: str) -> Config:
+    """Parse and validate a TOML document (a preset, a run's ``config.toml``, the config stored in a
+    trajectory or checkpoint) into a :class:`Config`. ``source`` names where the text came from in
+    the one-line InputError ("malformed TOML in SOURCE: ...")."""
+    try:
+        data = tomllib.loads(text)
+    except tomllib.TOMLDecodeError as exc:
+        raise InputError(f"malformed TOML in {source}: {exc}") from None
+    return from_dict(data)
 
 
 def presets_dir() -> str:

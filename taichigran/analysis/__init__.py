@@ -5,7 +5,7 @@ read-only properties (units and shapes in their docstrings), ``plot(ax=None)`` d
 
 - :mod:`.data`       the reader layer (run directories / H5MD, LAMMPS dumps)
 - :mod:`.packing`    packing fraction (three definitions), solid-fraction z-profile
-- :mod:`.msd`        MSD, rMSD, body-point MSD at waiting times; :class:`MSDCurves`
+- :mod:`.msd`        MSD, rMSD, body-point MSD at waiting times; :func:`msd_from_frames`
 - :mod:`.exponents`  local exponent, power-law fits, regimes, plateau, Lindemann line
 - :mod:`.fields`     coarse-grained xz velocity and angular-velocity fields
 - :mod:`.dws`        predicted DWS g1(t) from (r)MSD
@@ -14,7 +14,8 @@ read-only properties (units and shapes in their docstrings), ``plot(ax=None)`` d
 - :mod:`.report`     ``analyze()`` and the ``taichigran analyze`` subcommand
 """
 
-from .data import Frames, OnTheFlyMSD, RunData, TimeSeries, frames_from_lammps_dump
+from ..model.msd import MSDResults, log_spaced_lags
+from .data import Frames, RunData, TimeSeries, frames_from_lammps_dump
 from .dws import DWS, rotational_displacement
 from .ensemble import EnsembleAverage, common_time_grid
 from .exponents import LocalExponent, PowerLawFit, Regimes, lindemann_msd, msd_at_lag
@@ -22,11 +23,10 @@ from .fields import VelocityField
 from .msd import (
     MSD,
     BodyPointMSD,
-    MSDCurves,
     RotationalMSD,
     container_frame,
     integrate_angular_velocity,
-    log_spaced_lags,
+    msd_from_frames,
     quaternion_to_matrix,
 )
 from .packing import (
@@ -44,8 +44,7 @@ __all__ = [
     "Frames",
     "LocalExponent",
     "MSD",
-    "MSDCurves",
-    "OnTheFlyMSD",
+    "MSDResults",
     "PackingFraction",
     "PowerLawFit",
     "Regimes",
@@ -61,6 +60,7 @@ __all__ = [
     "lindemann_msd",
     "log_spaced_lags",
     "msd_at_lag",
+    "msd_from_frames",
     "packing_fraction_centers",
     "packing_fraction_surfaces",
     "quaternion_to_matrix",

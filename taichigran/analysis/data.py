@@ -16,16 +16,12 @@ Every problem with a file (missing, not HDF5, a required element absent or malfo
 from __future__ import annotations
 
 import os
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 
 import numpy as np
 
 from ..errors import InputError
-
-try:
-    import tomllib
-except ModuleNotFoundError:  # Python 3.10
-    import tomli as tomllib
+from ..model.msd import MSDResults
 
 TRAJECTORY = "trajectory.h5"
 CONFIG = "config.toml"
@@ -85,44 +81,13 @@ class Frames:
         return self.position.shape[1]
 
 
-@dataclass(frozen=True)
-class OnTheFlyMSD:
-    """The (r)MSD accumulated during a run (``/observables/msd``).
-
-    waiting_times (W,) [s]; lags (L,) [s]; lag_steps (L,) int; packing_fraction (W,) phi
-    (centres) at each t_w; translational, translational_container, rotational,
-    rotational_vector, body_point: (W,L) [m^2], NaN where the lag was not reached, None when
-    absent; body_point_radius [m]; per_particle: {"lags": (P,) [s], name: (W,P,N) [m^2]}.
-    """
-
-    waiting_times: np.ndarray
-    lags: np.ndarray
-    lag_steps: np.ndarray | None
-    packing_fraction: np.ndarray | None
-    translational: np.ndarray | None = None
-    translational_container: np.ndarray | None = None
-    rotational: np.ndarray | None = None
-    rotational_vector: np.ndarray | None = None
-    body_point: np.ndarray | None = None
-    body_point_radius: float | None = None
-    per_particle: dict = field(default_factory=dict)
-
-    KINDS = ("translational", "translational_container", "rotational", "rotational_vector", "body_point")
-
-    def curve(self, kind: str) -> np.ndarray | None:
-        """The (W,L) array of one kind (see ``KINDS``), or None."""
-        if kind not in self.KINDS:
-            raise InputError(f"unknown MSD kind {kind!r}; one of {', '.join(self.KINDS)}")
-        return getattr(self, kind)
-
-
 class RunData:
     """A run read from disk: a run directory, or a ``trajectory.h5`` file directly.
 
     >>> run = RunData("runs/quick")
     >>> phi = run.observable("packing_fraction_centers")     # TimeSeries or None
     >>> frames = run.frames(slice(-20, None))                 # the last 20 frames
-    >>> msd = run.msd                                          # OnTheFlyMSD or None
+    >>> msd = run.msd                                          # MSDResults or None
 
     The H5MD file is read with :class:`taichigran.io.h5md.TrajectoryReader` (the runs' own
     reader: read-only, no file locking, truncated frames skipped), opened for each read and
@@ -195,7 +160,7 @@ class RunData:
         return TimeSeries(step=s.step, time=np.asarray(s.time, float), value=s.value, unit=s.unit or "")
 
     @property
-    def msd(self) -> OnTheFlyMSD | None:
+    def msd(self) -> MSDResults | None:
         """The on-the-fly (r)MSD of ``/observables/msd``, or None."""
         if not self._has_msd:
             return None
@@ -203,22 +168,10 @@ class RunData:
             with self._open() as tr:
                 m = tr.msd()
             shape = (len(m.waiting_times), len(m.lags))
-            curves = {}
-            for kind in OnTheFlyMSD.KINDS:
-                if kind in m.means:
-                    arr = np.asarray(m.means[kind], dtype=float)
-                    if arr.shape != shape:
-                        raise InputError(f"{self.trajectory_path}: /observables/msd/{kind} has shape {arr.shape}, expected {shape}")
-                    curves[kind] = arr
-            self._msd = OnTheFlyMSD(
-                waiting_times=np.asarray(m.waiting_times, float),
-                lags=np.asarray(m.lags, float),
-                lag_steps=np.asarray(m.lag_steps),
-                packing_fraction=np.asarray(m.packing_fraction, float),
-                body_point_radius=float(m.body_point_radius) or None,
-                per_particle={"lags": np.asarray(m.per_particle_lags, float), **m.per_particle},
-                **curves,
-            )
+            for kind, arr in m.means.items():
+                if np.shape(arr) != shape:
+                    raise InputError(f"{self.trajectory_path}: /observables/msd/{kind} has shape {np.shape(arr)}, expected {shape}")
+            self._msd = m
         return self._msd
 
     # ---- frames ------------------------------------------------------------------------
@@ -279,7 +232,7 @@ def _one_line(exc) -> str:
 
 
 def _load_config(directory: str, text_from_file):
-    from .. import config as config_module
+    from ..config import config_from_toml
 
     text = None
     path = os.path.join(directory, CONFIG)
@@ -291,8 +244,8 @@ def _load_config(directory: str, text_from_file):
     if text is None:
         return False
     try:
-        return config_module.from_dict(tomllib.loads(text))
-    except (tomllib.TOMLDecodeError, InputError) as exc:
+        return config_from_toml(text, path)
+    except InputError as exc:
         raise InputError(f"bad run configuration in {directory}: {_one_line(exc)}") from None
 
 

@@ -166,7 +166,7 @@ class VelocityField(Compute):
         """One panel: ``kind`` = "velocity" (arrows of (v_x, v_z), colour |v|), "angular"
         (arrows of (omega_x, omega_z)) or "omega_y" (colour map). Axes in units of
         ``length_unit`` [m] (default mm)."""
-        from .figures import draw_field_panel
+        from .figure_style import draw_field_panel
 
         ax = new_axes(ax)
         draw_field_panel(ax, self, kind, length_unit=length_unit)

@@ -16,31 +16,29 @@ t_w <= t <= t_w + origin_window (origin_window = 0: the first frame at or after 
 LAMMPS ``compute msd`` is the special case of the single origin t_w = 0). Lags are whole
 multiples of the frame interval (frames must be evenly spaced), log-spaced by default.
 
-:class:`MSDCurves` holds (W,L) curves from either source (frames here, or the on-the-fly
-``/observables/msd`` of a run) in one shape for the figures and the summary.
+The lag grid and the per-particle formulas are the core of :mod:`taichigran.model.msd`, shared
+with the on-the-fly accumulator; :func:`msd_from_frames` gathers every quantity into the same
+:class:`~taichigran.model.msd.MSDResults` that a run's ``/observables/msd`` reads back as.
 """
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
-
 import numpy as np
 
 from ..errors import InputError
+from ..model.msd import (
+    MSDResults,
+    body_point_sq,
+    container_frame_sq,
+    log_spaced_lags,
+    rotational_sq,
+    rotational_vector_sq,
+    translational_sq,
+)
 from ._base import Compute, as_array, new_axes, result
 
 
 # ---- helpers ------------------------------------------------------------------------------
-def log_spaced_lags(n_max: int, per_decade: int = 10) -> np.ndarray:
-    """Unique integer lags 1..n_max, log-spaced with ``per_decade`` points per decade (every
-    integer is kept while they are denser than that)."""
-    if n_max < 1:
-        return np.zeros(0, dtype=np.int64)
-    n_points = int(np.ceil(np.log10(n_max) * per_decade)) + 1
-    lags = np.unique(np.round(np.logspace(0, np.log10(n_max), max(n_points, 1))).astype(np.int64))
-    return lags[(lags >= 1) & (lags <= n_max)]
-
-
 def container_frame(position, container_offset) -> np.ndarray:
     """Positions (T,N,3) [m] with the container offset w(t) (T,) [m] subtracted from z."""
     pos = np.array(position, dtype=float, copy=True)
@@ -84,16 +82,6 @@ def quaternion_to_matrix(q) -> np.ndarray:
         ],
         -2,
     )
-
-
-def relative_rotation_sin2(q1, q2) -> np.ndarray:
-    """sin^2(theta/2) of the rotation taking orientation q1 to q2 (unit quaternions (...,4),
-    (w,x,y,z)): |vector part of q1^* q2|^2, free of the cancellation of 1 - (q1.q2)^2."""
-    q1, q2 = np.asarray(q1, float), np.asarray(q2, float)
-    w1, v1 = q1[..., :1], q1[..., 1:]
-    w2, v2 = q2[..., :1], q2[..., 1:]
-    v = w1 * v2 - w2 * v1 - np.cross(v1, v2)
-    return np.sum(v * v, axis=-1) / (np.sum(q1 * q1, axis=-1) * np.sum(q2 * q2, axis=-1))
 
 
 # ---- the lag/origin machinery ---------------------------------------------------------------
@@ -144,7 +132,7 @@ class _LaggedAverage(Compute):
                 origins.append(inside)
         first = np.array([o[0] for o in origins])
         if self.lags is None:
-            ks = log_spaced_lags(n - 1 - int(first.min()), self.lags_per_decade)
+            ks = log_spaced_lags(n - 1 - int(first.min()), self.lags_per_decade, "span")
         else:
             ks = np.unique(np.round(self.lags / interval).astype(np.int64))
             ks = ks[ks >= 1]
@@ -205,10 +193,12 @@ class MSD(_LaggedAverage):
         pos = as_array("position", position, ndim=3, last=3)
         if pos.shape[0] != self._n:
             raise InputError(f"position has {pos.shape[0]} frames for {self._n} times")
-        self._msd = self._average(lambda a, b: np.sum((pos[b] - pos[a]) ** 2, axis=2))
+        self._msd = self._average(lambda a, b: translational_sq(pos[a], pos[b]))
         if container_offset is not None:
-            pc = container_frame(pos, container_offset)
-            self._msd_c = self._average(lambda a, b: np.sum((pc[b] - pc[a]) ** 2, axis=2))
+            w = as_array("container_offset", container_offset, ndim=1)
+            if w.shape[0] != self._n:
+                raise InputError(f"container_offset has {w.shape[0]} values for {self._n} frames")
+            self._msd_c = self._average(lambda a, b: container_frame_sq(pos[a], pos[b], w[a], w[b]))
         else:
             self._msd_c = None
         return self._mark_computed()
@@ -253,9 +243,8 @@ class RotationalMSD(_LaggedAverage):
         r = np.broadcast_to(as_array("radius", radius, ndim=(0, 1)), a.shape[1:])
         if a.shape[0] != self._n or v.shape[0] != self._n:
             raise InputError("the omega integrals must have one row per frame")
-        r2 = r**2
-        self._rmsd = self._average(lambda i, j: r2 * (a[j] - a[i]) ** 2)
-        self._rmsd_vec = self._average(lambda i, j: r2 * np.sum((v[j] - v[i]) ** 2, axis=2))
+        self._rmsd = self._average(lambda i, j: rotational_sq(r, a[i], a[j]))
+        self._rmsd_vec = self._average(lambda i, j: rotational_vector_sq(r, v[i], v[j]))
         return self._mark_computed()
 
     @result
@@ -313,18 +302,16 @@ class BodyPointMSD(_LaggedAverage):
             raise InputError(f"orientation has {q.shape[0]} frames for {self._n} times")
         q = q / np.linalg.norm(q, axis=2, keepdims=True)
         if self.point_radius is not None:
-            r2 = float(self.point_radius) ** 2
+            big_r = float(self.point_radius)
         elif radius is not None:
-            r2 = np.broadcast_to(as_array("radius", radius, ndim=(0, 1)), q.shape[1:2]) ** 2
+            big_r = np.broadcast_to(as_array("radius", radius, ndim=(0, 1)), q.shape[1:2])
         else:
             raise InputError("BodyPointMSD needs point_radius or the particle radii")
         if self.body_vector is None:
-            # ||R(q1) - R(q2)||_F^2 = 8 sin^2(theta/2), from the vector part of q1^* q2 (no cancellation)
-            self._msd = self._average(lambda i, j: r2 * 8.0 / 3.0 * relative_rotation_sin2(q[i], q[j]))
+            self._msd = self._average(lambda i, j: body_point_sq(big_r, q[i], q[j]))
         else:
-            e = self.body_vector
-            lab = np.einsum("tnab,b->tna", quaternion_to_matrix(q), e)
-            self._msd = self._average(lambda i, j: r2 * np.sum((lab[j] - lab[i]) ** 2, axis=2))
+            lab = np.einsum("tnab,b->tna", quaternion_to_matrix(q), self.body_vector)  # Q e, unit vectors
+            self._msd = self._average(lambda i, j: big_r**2 * translational_sq(lab[i], lab[j]))
         return self._mark_computed()
 
     @result
@@ -337,7 +324,7 @@ class BodyPointMSD(_LaggedAverage):
 
 
 def _plot_curves(ax, lags, curves, waiting_times, ylabel):
-    from .figures import waiting_time_colors
+    from .figure_style import waiting_time_colors
 
     ax = new_axes(ax)
     colors = waiting_time_colors(len(curves))
@@ -349,82 +336,30 @@ def _plot_curves(ax, lags, curves, waiting_times, ylabel):
     return ax
 
 
-# ---- one container for curves from any source ---------------------------------------------------
-@dataclass
-class MSDCurves:
-    """(r)MSD curves of one run at W waiting times and L lags.
+# ---- every quantity from stored frames -----------------------------------------------------------
+def msd_from_frames(frames, waiting_times=None, lags=None, origin_window=0.0, lags_per_decade=10) -> MSDResults:
+    """:class:`~taichigran.model.msd.MSDResults` (source ``"frames"``) from
+    :class:`~taichigran.analysis.data.Frames`: translational (lab and, with the container offset,
+    container frame), rotational (int omega dt by the trapezoidal rule over the frames) and body
+    point (R = each particle's radius, when orientations are present); the packing fraction
+    (centres) at each t_w. Parameters as for :class:`MSD`."""
+    from .packing import packing_fraction_centers
 
-    waiting_times (W,) [s]; lags (L,) [s]; curves: {kind: (W,L) [m^2]} with kinds
-    translational, translational_container, rotational, rotational_vector, body_point
-    (NaN where a lag was not reached); packing_fraction (W,) phi at each t_w (or None);
-    diameter [m] mean particle diameter; source "on-the-fly" or "frames".
-    """
-
-    waiting_times: np.ndarray
-    lags: np.ndarray
-    curves: dict
-    packing_fraction: np.ndarray | None = None
-    diameter: float | None = None
-    body_point_radius: float | None = None
-    source: str = ""
-    notes: list = field(default_factory=list)
-
-    def get(self, kind: str):
-        """The (W,L) curve of ``kind``, or None."""
-        return self.curves.get(kind)
-
-    def has_rotation(self) -> bool:
-        """True when a rotational curve with nonzero values is present."""
-        for kind in ("rotational", "rotational_vector", "body_point"):
-            c = self.curves.get(kind)
-            if c is not None and np.any(np.nan_to_num(c) > 0):
-                return True
-        return False
-
-    @classmethod
-    def from_on_the_fly(cls, data, diameter=None) -> "MSDCurves":
-        """From :class:`~taichigran.analysis.data.OnTheFlyMSD` (``/observables/msd``)."""
-        curves = {k: np.asarray(data.curve(k)) for k in data.KINDS if data.curve(k) is not None}
-        return cls(
-            waiting_times=np.asarray(data.waiting_times),
-            lags=np.asarray(data.lags),
-            curves=curves,
-            packing_fraction=data.packing_fraction,
-            diameter=diameter,
-            body_point_radius=data.body_point_radius,
-            source="on-the-fly",
-        )
-
-    @classmethod
-    def from_frames(cls, frames, waiting_times=None, lags=None, origin_window=0.0, lags_per_decade=10) -> "MSDCurves":
-        """From :class:`~taichigran.analysis.data.Frames`: translational (lab and, with the
-        container offset, container frame), rotational (trapezoid-integrated omega) and body
-        point (when orientations are present). Packing fraction (centres) at each t_w."""
-        from .packing import packing_fraction_centers
-
-        kw = dict(waiting_times=waiting_times, lags=lags, origin_window=origin_window, lags_per_decade=lags_per_decade)
-        m = MSD(**kw).compute(frames.time, frames.position, frames.container_offset)
-        curves = {"translational": np.array(m.msd)}
-        if m.msd_container is not None:
-            curves["translational_container"] = np.array(m.msd_container)
-        notes = []
-        if frames.angular_velocity is not None:
-            r = RotationalMSD(**kw).compute(frames.time, frames.radius, angular_velocity=frames.angular_velocity)
-            curves["rotational"] = np.array(r.rmsd)
-            curves["rotational_vector"] = np.array(r.rmsd_vector)
-            notes.append("rotational MSD from frames: int |omega| dt by the trapezoidal rule over the frame interval")
-        if frames.orientation is not None:
-            b = BodyPointMSD(**kw).compute(frames.time, frames.orientation, frames.radius)
-            curves["body_point"] = np.array(b.msd)
-        tw_index = np.searchsorted(frames.time, m.waiting_times_used)
-        phi = packing_fraction_centers(frames.position[tw_index], frames.radius)
-        return cls(
-            waiting_times=np.array(m.waiting_times_used),
-            lags=np.array(m.lag_times),
-            curves=curves,
-            packing_fraction=np.atleast_1d(phi),
-            diameter=2.0 * float(np.mean(frames.radius)),
-            body_point_radius=float(np.mean(frames.radius)) if frames.orientation is not None else None,
-            source="frames",
-            notes=notes,
-        )
+    kw = dict(waiting_times=waiting_times, lags=lags, origin_window=origin_window, lags_per_decade=lags_per_decade)
+    m = MSD(**kw).compute(frames.time, frames.position, frames.container_offset)
+    means = {"translational": np.array(m.msd)}
+    if m.msd_container is not None:
+        means["translational_container"] = np.array(m.msd_container)
+    if frames.angular_velocity is not None:
+        r = RotationalMSD(**kw).compute(frames.time, frames.radius, angular_velocity=frames.angular_velocity)
+        means["rotational"] = np.array(r.rmsd)
+        means["rotational_vector"] = np.array(r.rmsd_vector)
+    if frames.orientation is not None:
+        b = BodyPointMSD(**kw).compute(frames.time, frames.orientation, frames.radius)
+        means["body_point"] = np.array(b.msd)
+    tw_index = np.searchsorted(frames.time, m.waiting_times_used)
+    phi = packing_fraction_centers(frames.position[tw_index], frames.radius)
+    return MSDResults(
+        waiting_times=np.array(m.waiting_times_used), lags=np.array(m.lag_times), means=means,
+        packing_fraction=np.atleast_1d(phi), body_point_radius=0.0, source="frames",
+    )

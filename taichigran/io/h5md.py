@@ -36,7 +36,6 @@ Reading, for the analysis and render code::
         series = tr.observable("packing_fraction_centers")   # a Series: .step, .time, .value, .unit
         msd = tr.msd()                              # MSDResults or None
         cfg = tr.config()                           # the run's taichigran.config.Config
-        i = tr.first_frame_reaching(0.604)          # index of the first frame with phi_centres >= 0.604
 
 A missing, truncated or corrupt file, or an HDF5 file that is not a taichigran H5MD trajectory,
 raises :class:`~taichigran.errors.InputError` with a one-line message.
@@ -51,6 +50,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..errors import InputError
+from ..model.msd import QUANTITIES, MSDResults
 from .files import remove_if_present, replace_durably
 
 H5MD_VERSION = (1, 1)
@@ -75,7 +75,7 @@ OBSERVABLE_UNITS = {
     "coordination_number": None,
 }
 #: the (r)MSD quantities of ``/observables/msd`` (all [m+2])
-MSD_QUANTITIES = ("translational", "translational_container", "rotational", "rotational_vector", "body_point")
+MSD_QUANTITIES = QUANTITIES
 
 _COMPRESSION = dict(compression="gzip", compression_opts=4, shuffle=True)
 #: file format bounds: HDF5 1.10 is the oldest format with SWMR
@@ -500,34 +500,6 @@ class Series:
     unit: str | None
 
 
-@dataclass(frozen=True)
-class MSDResults:
-    """On-the-fly (r)MSD results of a run.
-
-    waiting_times (W,) [s] (shaking clock); lags (L,) [s]; lag_steps (L,) int; packing_fraction (W,)
-    (centres' definition at each waiting time); means: dict name -> (W, L) [m^2] for the names of
-    :data:`MSD_QUANTITIES` (NaN where t_w + lag is beyond the run or not reached yet);
-    per_particle_lags (P,) [s]; per_particle: dict name -> (W, P, N) [m^2];
-    body_point_radius [m] (0: each particle's own radius d/2).
-    """
-
-    waiting_times: np.ndarray
-    lags: np.ndarray
-    lag_steps: np.ndarray
-    packing_fraction: np.ndarray
-    means: dict
-    per_particle_lags: np.ndarray
-    per_particle: dict
-    body_point_radius: float
-
-    def __getattr__(self, name):
-        # msd.translational etc. as attributes
-        means = self.__dict__.get("means", {})
-        if name in means:
-            return means[name]
-        raise AttributeError(name)
-
-
 class TrajectoryReader:
     """Read a taichigran H5MD trajectory (see the module docstring for an overview).
 
@@ -669,7 +641,7 @@ class TrajectoryReader:
                 packing_fraction=g["packing_fraction"][...],
                 means={q: g[q][...] for q in MSD_QUANTITIES if q in g},
                 per_particle_lags=pp["lags"][...], per_particle={q: pp[q][...] for q in MSD_QUANTITIES if q in pp},
-                body_point_radius=float(g.attrs.get("body_point_radius", 0.0)),
+                body_point_radius=float(g.attrs.get("body_point_radius", 0.0)), source="on-the-fly",
             )
         except (KeyError, OSError, RuntimeError) as exc:
             raise InputError(f"{self.path}: cannot read the msd results ({_short(exc)})") from None
@@ -684,33 +656,9 @@ class TrajectoryReader:
 
     def config(self):
         """The resolved :class:`~taichigran.config.Config` the run used."""
-        try:
-            import tomllib
-        except ModuleNotFoundError:  # Python 3.10
-            import tomli as tomllib
-        from ..config import from_dict
+        from ..config import config_from_toml
 
-        try:
-            return from_dict(tomllib.loads(self.config_toml))
-        except tomllib.TOMLDecodeError as exc:
-            raise InputError(f"{self.path}: stored config is not valid TOML ({exc})") from None
-
-    # ---- helpers for analysis / initial.from ------------------------------------------------------
-    def packing_fractions_centers(self) -> np.ndarray:
-        """(T,) packing fraction (centres' bounding box, the paper's definition) of every frame,
-        computed from the stored positions and radii."""
-        from ..analysis.packing import packing_fraction_centers
-
-        return np.array([packing_fraction_centers(self.read("position", i), self.radius) for i in range(self.n_frames)])
-
-    def first_frame_reaching(self, phi: float) -> int | None:
-        """Index of the first frame whose packing fraction (centres) is >= ``phi``, or None."""
-        from ..analysis.packing import packing_fraction_centers
-
-        for i in range(self.n_frames):
-            if packing_fraction_centers(self.read("position", i), self.radius) >= phi:
-                return i
-        return None
+        return config_from_toml(self.config_toml, f"{self.path} (/parameters config_toml)")
 
     def close(self):
         if getattr(self, "_file", None) is not None and self._file.id.valid:

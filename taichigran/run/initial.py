@@ -78,7 +78,7 @@ def load_initial_state(cfg: Config) -> InitialState:
         with TrajectoryReader(path) as tr:
             if tr.n_frames == 0:
                 raise InputError(f"initial.from = {path} holds no frames")
-            phis = tr.packing_fractions_centers()
+            phis = np.array([packing_fraction_centers(tr.read("position", i), tr.radius) for i in range(tr.n_frames)])
             if target > 0:
                 hits = np.nonzero(phis >= target)[0]
                 if hits.size == 0:

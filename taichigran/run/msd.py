@@ -4,18 +4,8 @@ Lags from one time step to the run length at several waiting times cannot come f
 (20,000 x 3 doubles a frame), so :class:`MSDAccumulator` keeps, for each waiting time t_w, a copy
 of the particles' reference data at t_w and evaluates every quantity when the run passes
 t_w + lag, for log-spaced lags. It works on the numpy arrays of ``Simulation.get_state()`` only.
-
-For particle i with radius r_i (d = 2 r_i), between t_w and t_w + dt:
-
-- ``translational``           |x_i(t_w+dt) - x_i(t_w)|^2                            [m^2]
-- ``translational_container`` the same with the container offset w(t) subtracted from z
-- ``rotational``              (r_i (A_i(t_w+dt) - A_i(t_w)))^2, A = int |omega| dt   (the paper's rMSD)
-- ``rotational_vector``       r_i^2 |Omega_i(t_w+dt) - Omega_i(t_w)|^2, Omega = int omega dt
-- ``body_point``              |R (Q_i(t_w+dt) - Q_i(t_w)) e|^2 averaged over the body-fixed unit
-  vectors e = e_x, e_y, e_z (equivalently over every direction: a point uniformly spread on the
-  sphere of radius R fixed in the particle); Q = rotation matrix of the orientation quaternion;
-  R = ``body_point_radius`` (0: R = r_i). In closed form this is (8/3) R^2 |v_rel|^2 with v_rel the
-  vector part of the relative rotation q_i(t_w)^* q_i(t_w+dt), i.e. (4/3) R^2 (1 - cos theta).
+The quantities, the lag grid and the per-particle formulas are those of :mod:`taichigran.model.msd`
+(the frame-based analysis uses the same core); results are a :class:`~taichigran.model.msd.MSDResults`.
 
 The reported values are means over the particles (W, L) and per-particle values (W, P, N) at a
 few lags. Lags not reached within the run stay NaN.
@@ -26,52 +16,19 @@ from __future__ import annotations
 import numpy as np
 
 from ..errors import InputError
+from ..model.msd import QUANTITIES, MSDResults, log_spaced_lags, squared_displacements
 from .triggers import At
-
-QUANTITIES = ("translational", "translational_container", "rotational", "rotational_vector", "body_point")
-
-
-def log_spaced_steps(max_steps: int, per_decade: int) -> np.ndarray:
-    """Integers from 1 to ``max_steps`` (both included), ``per_decade`` per factor of ten, unique."""
-    if max_steps < 1:
-        return np.zeros(0, dtype=np.int64)
-    decades = np.log10(max_steps)
-    k = np.arange(0, int(np.floor(decades * per_decade)) + 1)
-    steps = np.unique(np.rint(10.0 ** (k / per_decade)).astype(np.int64))
-    steps = steps[(steps >= 1) & (steps <= max_steps)]
-    return np.unique(np.append(steps, max_steps))
-
-
-def quaternion_rotation_sq(q_ref: np.ndarray, q: np.ndarray) -> np.ndarray:
-    """sin^2(theta/2) of the rotation from orientation ``q_ref`` to ``q`` (unit quaternions (N,4),
-    (w,x,y,z)), computed from the vector part of q_ref^* q without cancellation: (N,)."""
-    w1, v1 = q_ref[:, 0], q_ref[:, 1:]
-    w2, v2 = q[:, 0], q[:, 1:]
-    v = w1[:, None] * v2 - w2[:, None] * v1 - np.cross(v1, v2)
-    norm = np.sum(q_ref * q_ref, axis=1) * np.sum(q * q, axis=1)
-    return np.sum(v * v, axis=1) / norm
-
-
-def displacements(ref: dict, state: dict, radius: np.ndarray, body_point_radius: float) -> dict:
-    """Per-particle squared displacements (N,) [m^2] of every quantity between the reference
-    ``ref`` (as stored by :meth:`MSDAccumulator.reference`) and ``state`` (``get_state()`` arrays)."""
-    dx = state["position"] - ref["position"]
-    sq = np.sum(dx * dx, axis=1)
-    dz_container = dx[:, 2] - (float(state["container_offset"]) - float(ref["container_offset"]))
-    sq_container = dx[:, 0] ** 2 + dx[:, 1] ** 2 + dz_container**2
-    da = state["omega_abs_integral"] - ref["omega_abs_integral"]
-    dvec = state["omega_integral"] - ref["omega_integral"]
-    big_r = radius if body_point_radius <= 0 else body_point_radius
-    return {
-        "translational": sq,
-        "translational_container": sq_container,
-        "rotational": (radius * da) ** 2,
-        "rotational_vector": radius**2 * np.sum(dvec * dvec, axis=1),
-        "body_point": (8.0 / 3.0) * big_r**2 * quaternion_rotation_sq(ref["orientation"], state["orientation"]),
-    }
 
 
 _REF_KEYS = ("position", "omega_abs_integral", "omega_integral", "orientation")
+
+
+def lag_steps_of_run(n_steps: int, lags_per_decade: int, per_particle_lag_steps) -> np.ndarray:
+    """The accumulator's lags [steps] (L,): the log grid from one step to the run length ``n_steps``
+    (whatever the waiting times), plus the per-particle lags within the run."""
+    grid = log_spaced_lags(int(n_steps), lags_per_decade, "decades")
+    extra = [int(s) for s in per_particle_lag_steps if int(s) <= n_steps]
+    return np.unique(np.concatenate([grid, np.asarray(extra, dtype=np.int64)])).astype(np.int64)
 
 
 class MSDAccumulator:
@@ -96,8 +53,8 @@ class MSDAccumulator:
         Radius R [m] of the body-fixed point (0: each particle's radius).
 
     Drive it with :meth:`update` at every step of :attr:`event_steps` (the :attr:`trigger`), in
-    increasing order; the results are :attr:`means` (dict name -> (W, L)), :attr:`per_particle`
-    (dict name -> (W, P, N)) and :attr:`packing_fraction` (W,).
+    increasing order; the results so far are :attr:`means` (dict name -> (W, L)), :attr:`per_particle`
+    (dict name -> (W, P, N)) and :attr:`packing_fraction` (W,), together :attr:`results`.
     """
 
     def __init__(self, *, dt, n_steps, waiting_steps, lags_per_decade, per_particle_lag_steps, radius,
@@ -110,9 +67,7 @@ class MSDAccumulator:
         self.per_particle_lag_steps = np.asarray([int(s) for s in per_particle_lag_steps], dtype=np.int64)
         if np.any(self.per_particle_lag_steps < 1):
             raise InputError("per-particle msd lags must be at least one time step")
-        grid = log_spaced_steps(self.n_steps - int(self.waiting_steps.min(initial=0)), lags_per_decade)
-        extra = self.per_particle_lag_steps[self.per_particle_lag_steps <= self.n_steps]
-        self.lag_steps = np.unique(np.concatenate([grid, extra])).astype(np.int64)
+        self.lag_steps = lag_steps_of_run(self.n_steps, lags_per_decade, self.per_particle_lag_steps)
         self.radius = np.asarray(radius, dtype=np.float64)
         self.body_point_radius = float(body_point_radius)
         self._packing = packing_fraction
@@ -158,6 +113,17 @@ class MSDAccumulator:
             "per_particle_lags": self.per_particle_lag_steps * self.dt, "body_point_radius": self.body_point_radius,
         }
 
+    @property
+    def results(self) -> MSDResults:
+        """The results accumulated so far (copies), as the trajectory stores them."""
+        return MSDResults(
+            waiting_times=self.waiting_times, lags=self.lags, lag_steps=self.lag_steps.copy(),
+            means={q: v.copy() for q, v in self.means.items()}, packing_fraction=self.packing_fraction.copy(),
+            per_particle_lags=self.per_particle_lag_steps * self.dt,
+            per_particle={q: v.copy() for q, v in self.per_particle.items()},
+            body_point_radius=self.body_point_radius, source="on-the-fly",
+        )
+
     # ---- accumulation -----------------------------------------------------------------------------
     @staticmethod
     def reference(state: dict) -> dict:
@@ -187,7 +153,7 @@ class MSDAccumulator:
                 pps = self._pp_index.get(lag, [])
                 if li is None and not pps:
                     continue
-                sq = displacements(self._refs[w], state, self.radius, self.body_point_radius)
+                sq = squared_displacements(self._refs[w], state, self.radius, self.body_point_radius)
                 for q, values in sq.items():
                     if li is not None:
                         self.means[q][w, li] = values.mean()

@@ -18,7 +18,7 @@ import numpy as np
 
 from ..config import Config
 from ..errors import InputError
-from .msd import log_spaced_steps
+from .msd import lag_steps_of_run
 from .triggers import At, Never, Periodic, steps_of
 
 #: particle-steps per run-loop chunk: the loop returns to Python (progress, signals, wall-clock
@@ -138,8 +138,7 @@ class Plan:
     def n_lags(self) -> int:
         if not self.waiting_steps:
             return 0
-        grid = log_spaced_steps(self.shake_steps - min(self.waiting_steps), self.cfg.output.msd_lags_per_decade)
-        return len(np.unique(np.concatenate([grid, [s for s in self.per_particle_lag_steps if s <= self.shake_steps]])))
+        return len(lag_steps_of_run(self.shake_steps, self.cfg.output.msd_lags_per_decade, self.per_particle_lag_steps))
 
     def memory_bytes(self) -> dict:
         """Estimated memory [bytes]: engine fields, (r)MSD accumulator, one checkpoint copy."""

@@ -33,15 +33,10 @@ from dataclasses import dataclass
 import numpy as np
 
 from .. import __version__
-from ..config import Config, from_dict
+from ..config import Config, config_from_toml
 from ..errors import InputError, SimulationError
 from .plan import Plan, record_throughput
 from .progress import Progress, RunLog
-
-try:
-    import tomllib
-except ModuleNotFoundError:  # Python 3.10
-    import tomli as tomllib
 
 EXIT_OK = 0
 EXIT_INPUT = 2
@@ -160,11 +155,9 @@ def load_run_config(directory: str) -> Config:
     path = os.path.join(directory, "config.toml")
     if not os.path.exists(path):
         raise InputError(f"{directory} is not a run directory (no config.toml)")
-    try:
-        with open(path, "rb") as fh:
-            return from_dict(tomllib.load(fh))
-    except tomllib.TOMLDecodeError as exc:
-        raise InputError(f"malformed TOML in {path}: {exc}") from None
+    with open(path, "rb") as fh:
+        text = fh.read().decode("utf-8", errors="replace")
+    return config_from_toml(text, path)
 
 
 # ---- the run ----------------------------------------------------------------------------------------
@@ -265,10 +258,7 @@ class Run:
                 f"{directory} has no checkpoint: the run stopped before shaking began; start it again with --overwrite"
             )
         ck = load_checkpoint(os.path.join(directory, "checkpoint.h5"))
-        try:
-            cfg = from_dict(tomllib.loads(ck.config_toml))
-        except tomllib.TOMLDecodeError as exc:
-            raise InputError(f"the checkpoint's config is not valid TOML ({exc})") from None
+        cfg = config_from_toml(ck.config_toml, "the checkpoint's config")
         plan = Plan.from_config(cfg)
         if not os.path.exists(os.path.join(directory, "trajectory.h5")):
             raise InputError(f"{directory} has a checkpoint but no trajectory.h5")

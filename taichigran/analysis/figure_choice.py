@@ -1,0 +1,207 @@
+"""Which of the paper's figures the data allows, and what each one draws.
+
+:func:`draw_figures` builds the entries of :mod:`.figures` from the ensemble results
+(:class:`~.summary.EnsembleResult`) and the runs, draws every wanted figure the data allows and
+says why it skipped the others.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import os
+
+import numpy as np
+
+from . import figures as fg
+from .fields import VelocityField
+from .figure_style import waiting_time_colors
+from .packing import PackingFraction
+
+#: the figures ``analyze(figures=...)`` chooses from
+FIGURES = ("phi", "msd", "rmsd", "parameter", "fields", "dws")
+#: file stems of the figures (``profile`` comes with ``phi``)
+FIGURE_FILES = {
+    "phi": "fig1_packing_fraction",
+    "profile": "fig1b_solid_fraction_profile",
+    "msd": "fig2_msd",
+    "rmsd": "fig3_msd_rmsd",
+    "parameter": "fig4_parameter",
+    "fields": "fig5_velocity_fields",
+    "dws": "fig6_dws_g1",
+}
+
+
+def draw_figures(wanted, results, ensembles, out_dir, lindemann, lag_used, fit_window, dws_model,
+                 field_frames, field_bins, notes) -> tuple[dict, dict]:
+    """Draw the ``wanted`` figures into ``out_dir``; returns (written: name -> [png, pdf],
+    skipped: name -> reason). ``results``: one :class:`~.summary.EnsembleResult` per ensemble."""
+    written, skipped = {}, {}
+
+    def stem(name):
+        return os.path.join(out_dir, FIGURE_FILES[name])
+
+    if "phi" in wanted:
+        entries = [fg.PhiEntry(label=r.label, index=r.index, n_runs=len(r.ensemble.runs), time=r.phi.time,
+                               mean=r.phi.mean, error=r.phi.error)
+                   for r in results if r.phi is not None and len(r.phi.time) >= 2]
+        if entries:
+            written["phi"] = fg.figure_packing_fraction(entries, stem("phi"))
+        else:
+            skipped["phi"] = "no packing-fraction time series with two or more points"
+        profiles = _profiles(ensembles)
+        if profiles:
+            written["profile"] = fg.figure_profile(profiles, stem("profile"))
+        else:
+            skipped["profile"] = "no stored frames to compute the solid-fraction profile from"
+
+    with_msd = [r for r in results if r.msd is not None]
+    if "msd" in wanted:
+        entries = []
+        plain = [r for r in with_msd if not r.params.xmu and not r.params.dense_start]
+        for r in plain or with_msd:
+            lab, cont = r.msd.curve("translational"), r.msd.curve("translational_container")
+            if lab is None and cont is None:
+                continue
+            entries.append(fg.MSDEntry(label=r.label, index=r.index, lags=r.msd.lags, waiting_times=r.msd.waiting_times,
+                                       lab=lab if lab is not None else cont, container=cont if lab is not None else None))
+        if entries and any(np.sum(np.isfinite(e.lab) & (e.lab > 0)) >= 2 for e in entries):
+            written["msd"] = fg.figure_msd(entries, stem("msd"), lindemann=lindemann)
+        else:
+            skipped["msd"] = "no MSD curves (no /observables/msd and fewer than 3 frames)"
+
+    if "rmsd" in wanted:
+        rot = [r for r in with_msd if r.msd.has_rotation()]
+        if rot:
+            entries, inset = _msd_rmsd_entries(rot, with_msd)
+            written["rmsd"] = fg.figure_msd_rmsd(entries, stem("rmsd"), inset=inset)
+        else:
+            skipped["rmsd"] = "no run with rotation (all runs frictionless, xmu = 0, or no rotational MSD recorded)"
+
+    if "parameter" in wanted:
+        points = _parameter_points(results)
+        if len(points) >= 2:
+            requested = [pt for pt in points if _same_window(pt.window, fit_window)]
+            if len(requested) == len(points):
+                wl = "fit over " + _window_label(fit_window)
+            elif requested:
+                wl = "fit over " + _window_label(fit_window) + ", else the last lag decade"
+            else:
+                wl = "fit over the last decade of lags reached"
+            written["parameter"] = fg.figure_parameter(points, stem("parameter"), lag_used, wl, lindemann)
+        else:
+            skipped["parameter"] = "needs at least two waiting times with a packing fraction and an MSD at the fixed lag"
+
+    if "fields" in wanted:
+        field, title, reason = _field(ensembles, field_frames, field_bins)
+        if field is not None:
+            written["fields"] = fg.figure_fields(field, stem("fields"), title)
+            if field.angular_velocity_xz is None:
+                notes.append("velocity fields: no angular velocities stored; only the translational panel drawn")
+        else:
+            skipped["fields"] = reason
+
+    if "dws" in wanted:
+        entries = [fg.G1Entry(label=r.label, index=r.index, lags=r.g1.lags, waiting_times=r.g1.waiting_times, g1=r.g1.g1)
+                   for r in results if r.g1 is not None]
+        if entries:
+            written["dws"] = fg.figure_dws(entries, stem("dws"), dws_model.describe())
+        else:
+            skipped["dws"] = "no MSD curves to predict g1 from"
+    return written, skipped
+
+
+def _msd_rmsd_entries(rot, with_msd):
+    """Fig. 3: the ensembles with rotation, and the frictionless ones (those at the same
+    amplitudes when there are any) for comparison; the inset's phi(t) of the rotating ones."""
+    entries, inset = [], []
+    amplitudes = {r.params.amplitude for r in rot}
+    frictionless = [r for r in with_msd if not r.msd.has_rotation() and r.params.xmu == 0]
+    matching = [r for r in frictionless if r.params.amplitude in amplitudes]
+    for r in rot + (matching or frictionless):
+        m, rotating = r.msd, r.msd.has_rotation()
+        kind = "dense" if r.params.dense_start else ("frictional" if rotating else "frictionless")
+        entries.append(fg.MSDRMSDEntry(label=r.label, kind=kind, lags=m.lags, waiting_times=m.waiting_times,
+                                       msd=m.translational, rmsd=m.curve("rotational") if rotating else None))
+        if r in rot and r.phi is not None and "centers" in r.phi.mean and m.phi_w is not None:
+            inset.append(fg.PhiInset(time=r.phi.time, phi=r.phi.mean["centers"], kind=kind, marker_times=m.waiting_times,
+                                     marker_phi=m.phi_w, reference=r.params.start_packing_fraction))
+    if any(e.kind == "dense" for e in entries):
+        refs = [r.params.start_packing_fraction for r in rot if r.params.dense_start]
+        if inset and refs and refs[0]:
+            inset[0] = dataclasses.replace(inset[0], reference=refs[0])
+    return entries, inset or None
+
+
+def _parameter_points(results):
+    """Fig. 4: one point per (ensemble, t_w) with a packing fraction and an MSD or exponent."""
+    points = []
+    for r in results:
+        gs = r.summary
+        for at, ex in zip(gs["msd_at_lag"], gs["exponent"]):
+            if at["phi"] is None or (at["mean"] is None and ex["alpha"] is None):
+                continue
+            points.append(fg.ParameterPoint(
+                phi=at["phi"], msd=at["mean"] if at["mean"] is not None else np.nan, msd_error=at["error"],
+                alpha=ex["alpha"] if ex["alpha"] is not None else np.nan, alpha_error=ex["alpha_error"],
+                gamma=r.params.gamma, frictional=bool(r.params.xmu), window=ex["window"], ensemble=r.index,
+                waiting_time=at["waiting_time"]))
+    return points
+
+
+def _same_window(a, b) -> bool:
+    return all((x is None and y is None) or (x is not None and y is not None and abs(x - y) <= 1e-9 * max(abs(y), 1e-300))
+               for x, y in zip(a, b))
+
+
+def _window_label(window) -> str:
+    lo, hi = window
+    if hi is None:
+        return rf"$\Delta t \geq$ {lo:.3g} s"
+    return rf"{lo:.3g} s $\leq \Delta t \leq$ {hi:.3g} s"
+
+
+def _profiles(ensembles):
+    """Fig. 1b: the first run's solid-fraction profile at the first and last shaking frames."""
+    run = ensembles[0].runs[0]
+    if not run.data.has_frames:
+        return []
+    times = run.data.frame_times()
+    shaking = np.nonzero(np.isfinite(times) & (times >= 0))[0]
+    picks = [int(shaking[0]), int(shaking[-1])] if len(shaking) >= 2 else ([0] if len(times) else [])
+    colors = waiting_time_colors(len(picks), "Blues")
+    out = []
+    for k, c in zip(picks, colors):
+        fr = run.data.frames(np.array([k]), fields=())
+        lo = fr.box_lo[0] if fr.box_lo is not None else None
+        hi = fr.box_hi[0] if fr.box_hi is not None else None
+        pf = PackingFraction().compute(fr.position[0], fr.radius, lo, hi)
+        prof = pf.profile
+        floor = prof.bin_edges[0]
+        z1, z2 = pf.bulk_range
+        out.append(fg.ProfileEntry(
+            label=rf"$t$ = {fr.time[0]:.3g} s, $\phi_\mathrm{{bulk}}$ = {pf.bulk:.3f}",
+            height=np.asarray(prof.bin_centers) - floor, fraction=prof.solid_fraction, diameter=prof.diameter,
+            plateau=(z1 - floor, z2 - floor, pf.bulk), color=c))
+    return out
+
+
+def _field(ensembles, field_frames, field_bins):
+    """Fig. 5: the velocity fields of the first frictional run with frames (else any run)."""
+    candidates = [g.runs[0] for g in ensembles if g.params.xmu] + [g.runs[0] for g in ensembles]
+    for run in candidates:
+        if not run.data.has_frames:
+            continue
+        n = run.data.n_frames()
+        k = max(1, min(int(field_frames), n))
+        fr = run.data.frames(np.arange(n - k, n), fields=("velocity", "angular_velocity"))
+        if fr is None or fr.velocity is None:
+            continue
+        omega = fr.angular_velocity
+        if omega is not None and not np.any(omega != 0):
+            omega = None
+        f = VelocityField(bins=field_bins, subtract="affine").compute(
+            fr.position, fr.velocity, omega, fr.container_velocity,
+            None if fr.box_lo is None else fr.box_lo[-1], None if fr.box_hi is None else fr.box_hi[-1])
+        title = f"{run.label}: mean over {k} frames, t = {fr.time[0]:.3g}..{fr.time[-1]:.3g} s"
+        return f, title, None
+    return None, None, "no stored frames with velocities"
