@@ -21,6 +21,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..errors import InputError
+from ..model.box import Box
 from ..model.msd import MSDResults
 
 TRAJECTORY = "trajectory.h5"
@@ -55,7 +56,7 @@ class Frames:
     velocity (T,N,3) [m/s]; angular_velocity (T,N,3) [1/s]; orientation (T,N,4) unit
     quaternions (w,x,y,z) body->lab; radius (N,) [m]; mass (N,) [kg];
     container_offset (T,) [m] the container's z offset w(t); container_velocity (T,) [m/s] w'(t);
-    box_lo, box_hi (T,3) [m] the container's lower and upper corners.
+    box: the container of each frame, a :class:`~taichigran.model.box.Box` of corners (T,3) [m].
     Any field but time, step, position and radius may be None when the source lacks it.
     """
 
@@ -69,8 +70,7 @@ class Frames:
     mass: np.ndarray | None = None
     container_offset: np.ndarray | None = None
     container_velocity: np.ndarray | None = None
-    box_lo: np.ndarray | None = None
-    box_hi: np.ndarray | None = None
+    box: Box | None = None
 
     @property
     def n_frames(self) -> int:
@@ -212,8 +212,7 @@ class RunData:
             mass=self.mass,
             container_offset=offset,
             container_velocity=_at_steps(obs.get("container_velocity"), steps),
-            box_lo=lower,
-            box_hi=lower + edges,
+            box=Box.from_h5md(edges, lower),
         )
 
     # ---- internals ---------------------------------------------------------------------
@@ -267,7 +266,7 @@ def frames_from_lammps_dump(path, dt: float | None = None, time_origin_step: int
     (step - origin) dt with origin = ``time_origin_step`` (default the first snapshot's step),
     dt the LAMMPS time step [s]. Columns used: x y z and radius (required), vx vy vz,
     omegax omegay omegaz; rows in id order. The box bounds of each snapshot become
-    box_lo/box_hi; the container motion is not in a dump (None).
+    ``box``; the container motion is not in a dump (None).
     """
     from ..io.lammps import read_dump
 
@@ -307,6 +306,5 @@ def frames_from_lammps_dump(path, dt: float | None = None, time_origin_step: int
         velocity=stack("velocity"),
         angular_velocity=stack("angular_velocity"),
         mass=np.asarray(first["mass"], dtype=float) if "mass" in first else None,
-        box_lo=boxes[:, :, 0],
-        box_hi=boxes[:, :, 1],
+        box=Box.from_bounds(boxes),
     )

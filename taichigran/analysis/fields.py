@@ -31,7 +31,7 @@ class VelocityField(Compute):
         Number of bins (nx, nz); an int gives square-ish bins: nx = bins and nz chosen so that
         the bins are as tall as they are wide over the z range.
     x_range, z_range : (float, float), optional
-        Grid extent [m]; default the container (box_lo..box_hi) when given, else the bounding
+        Grid extent [m]; default the container (``box`` of ``compute``) when given, else the bounding
         box of the centres.
     subtract : "container" or "affine"
         What is subtracted from the translational velocities: the container velocity w'(t) e_z
@@ -50,10 +50,10 @@ class VelocityField(Compute):
     def _params(self):
         return {"bins": self.bins, "x_range": self.x_range, "z_range": self.z_range, "subtract": self.subtract}
 
-    def compute(self, position, velocity=None, angular_velocity=None, container_velocity=None, box_lo=None, box_hi=None):
+    def compute(self, position, velocity=None, angular_velocity=None, container_velocity=None, box=None):
         """position (T,N,3) or (N,3) [m]; velocity, angular_velocity of the same shape
         [m/s], [1/s]; container_velocity (T,) or scalar [m/s] w'(t), subtracted from v_z;
-        box_lo, box_hi (3,) [m] container corners for the default grid."""
+        box: the container (a :class:`~taichigran.model.box.Box`, corners (3,) [m]) for the default grid."""
         pos = as_array("position", position, ndim=(2, 3), last=3)
         if pos.ndim == 2:
             pos = pos[None]
@@ -78,10 +78,10 @@ class VelocityField(Compute):
             wv = np.broadcast_to(np.asarray(container_velocity, dtype=float).reshape(-1), (t,))
             vel = vel.copy()
             vel[..., 2] -= wv[:, None]
-        lo = None if box_lo is None else np.asarray(box_lo, dtype=float).reshape(-1, 3)[0]
-        hi = None if box_hi is None else np.asarray(box_hi, dtype=float).reshape(-1, 3)[0]
-        xr = self.x_range or ((lo[0], hi[0]) if lo is not None and hi is not None else (pos[..., 0].min(), pos[..., 0].max()))
-        zr = self.z_range or ((lo[2], hi[2]) if lo is not None and hi is not None else (pos[..., 2].min(), pos[..., 2].max()))
+        lo = None if box is None else box.lower.reshape(-1, 3)[0]
+        hi = None if box is None else box.upper.reshape(-1, 3)[0]
+        xr = self.x_range or ((lo[0], hi[0]) if box is not None else (pos[..., 0].min(), pos[..., 0].max()))
+        zr = self.z_range or ((lo[2], hi[2]) if box is not None else (pos[..., 2].min(), pos[..., 2].max()))
         xr, zr = tuple(map(float, xr)), tuple(map(float, zr))
         if not (xr[1] > xr[0] and zr[1] > zr[0]):
             raise InputError("the field grid has zero extent")

@@ -172,9 +172,7 @@ def _profiles(ensembles):
     out = []
     for k, c in zip(picks, colors):
         fr = run.data.frames(np.array([k]), fields=())
-        lo = fr.box_lo[0] if fr.box_lo is not None else None
-        hi = fr.box_hi[0] if fr.box_hi is not None else None
-        pf = PackingFraction().compute(fr.position[0], fr.radius, lo, hi)
+        pf = PackingFraction().compute(fr.position[0], fr.radius, None if fr.box is None else fr.box[0])
         prof = pf.profile
         floor = prof.bin_edges[0]
         z1, z2 = pf.bulk_range
@@ -200,8 +198,7 @@ def _field(ensembles, field_frames, field_bins):
         if omega is not None and not np.any(omega != 0):
             omega = None
         f = VelocityField(bins=field_bins, subtract="affine").compute(
-            fr.position, fr.velocity, omega, fr.container_velocity,
-            None if fr.box_lo is None else fr.box_lo[-1], None if fr.box_hi is None else fr.box_hi[-1])
+            fr.position, fr.velocity, omega, fr.container_velocity, None if fr.box is None else fr.box[-1])
         title = f"{run.label}: mean over {k} frames, t = {fr.time[0]:.3g}..{fr.time[-1]:.3g} s"
         return f, title, None
     return None, None, "no stored frames with velocities"

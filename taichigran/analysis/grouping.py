@@ -137,7 +137,7 @@ def load_run(path, frame_fallback: bool = True) -> LoadedRun:
                 run.phi[d] = (t[ok], v[ok])
     if not run.phi and data.has_frames:
         fr = data.frames(fields=())
-        pf = PackingFraction().compute(fr.position, fr.radius, fr.box_lo, fr.box_hi)
+        pf = PackingFraction().compute(fr.position, fr.radius, fr.box)
         ok = np.isfinite(fr.time) & (fr.time >= 0)
         for d in DEFINITIONS:
             run.phi[d] = (fr.time[ok], np.atleast_1d(getattr(pf, d))[ok])

@@ -14,6 +14,7 @@ from __future__ import annotations
 import numpy as np
 
 from ..errors import InputError
+from ..model.box import Box
 from ._base import Compute, as_array, new_axes, result
 
 
@@ -78,7 +79,7 @@ class SolidFractionProfile(Compute):
     bin_width : float, optional
         Bin width [m]; default a tenth of the mean diameter.
     z_range : (float, float), optional
-        Profile range [m]; default from the container floor (``box_lo[2]``, else the lowest
+        Profile range [m]; default from the container floor (``box.lower[2]``, else the lowest
         sphere bottom) to the highest sphere top.
     """
 
@@ -91,24 +92,25 @@ class SolidFractionProfile(Compute):
     def _params(self):
         return {"bin_width": self.bin_width, "z_range": self.z_range}
 
-    def compute(self, position, radius, box_lo=None, box_hi=None):
-        """position (N,3) [m]; radius (N,) [m]; box_lo, box_hi (3,) [m]: the container corners
-        (its x-y cross-section is the slab area; default the bounding box of the surfaces)."""
+    def compute(self, position, radius, box=None):
+        """position (N,3) [m]; radius (N,) [m]; box: the container, a
+        :class:`~taichigran.model.box.Box` of corners (3,) [m] (its x-y cross-section is the slab
+        area; default the bounding box of the surfaces)."""
         pos, r, single = _frames_and_radius(position, radius)
         if not single:
             raise InputError("SolidFractionProfile.compute takes one frame: position of shape (N,3)")
         pos = pos[0]
         lo_s = (pos - r[:, None]).min(axis=0)
         hi_s = (pos + r[:, None]).max(axis=0)
-        lo = lo_s if box_lo is None else np.asarray(box_lo, dtype=float)
-        hi = hi_s if box_hi is None else np.asarray(box_hi, dtype=float)
+        lo = lo_s if box is None else box.lower
+        hi = hi_s if box is None else box.upper
         self._area = float((hi[0] - lo[0]) * (hi[1] - lo[1]))
         if not self._area > 0:
             raise InputError("the cross-section of the container is empty")
         if self.z_range is not None:
             z0, z1 = map(float, self.z_range)
         else:
-            z0 = float(lo[2]) if box_lo is not None else float(lo_s[2])
+            z0 = float(lo[2])
             z1 = float(hi_s[2])
         width = self.bin_width if self.bin_width is not None else 0.2 * float(np.mean(r))
         nbins = max(1, int(np.ceil((z1 - z0) / width - 1e-9)))
@@ -194,13 +196,14 @@ class PackingFraction(Compute):
     def _params(self):
         return {"boundary_layer": self.boundary_layer, "bin_width": self.bin_width}
 
-    def compute(self, position, radius, box_lo=None, box_hi=None):
-        """position (N,3) or (T,N,3) [m]; radius (N,) [m]; box_lo, box_hi (3,) or (T,3) [m]
-        the container corners (x-y cross-section and floor height for the profile)."""
+    def compute(self, position, radius, box=None):
+        """position (N,3) or (T,N,3) [m]; radius (N,) [m]; box: the container, a
+        :class:`~taichigran.model.box.Box` of corners (3,) or (T,3) [m] (x-y cross-section and
+        floor height for the profile)."""
         pos, r, single = _frames_and_radius(position, radius)
         t = pos.shape[0]
-        lo = None if box_lo is None else np.broadcast_to(np.asarray(box_lo, dtype=float), (t, 3))
-        hi = None if box_hi is None else np.broadcast_to(np.asarray(box_hi, dtype=float), (t, 3))
+        if box is not None and box.lower.ndim == 1:
+            box = Box(np.broadcast_to(box.lower, (t, 3)), np.broadcast_to(box.upper, (t, 3)))
         self._single = single
         self._centers = packing_fraction_centers(pos, r)
         self._surfaces = packing_fraction_surfaces(pos, r)
@@ -209,9 +212,7 @@ class PackingFraction(Compute):
         ranges = np.empty((t, 2))
         profile = None
         for k in range(t):
-            profile = SolidFractionProfile(self.bin_width).compute(
-                pos[k], r, None if lo is None else lo[k], None if hi is None else hi[k]
-            )
+            profile = SolidFractionProfile(self.bin_width).compute(pos[k], r, None if box is None else box[k])
             bulk[k], err[k], ranges[k] = _plateau(profile, self.boundary_layer)
         self._bulk, self._bulk_error, self._ranges, self._profile = bulk, err, ranges, profile
         return self._mark_computed()

@@ -50,6 +50,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..errors import InputError
+from ..model.box import Box
 from ..model.msd import QUANTITIES, MSDResults
 from .files import remove_if_present, replace_durably
 
@@ -488,6 +489,11 @@ class Frame:
     orientation: np.ndarray
     box_edges: np.ndarray
     box_offset: np.ndarray
+
+    @property
+    def box(self) -> Box:
+        """The container as a :class:`~taichigran.model.box.Box` (corners (3,) [m])."""
+        return Box.from_h5md(self.box_edges, self.box_offset)
 
 
 @dataclass(frozen=True)

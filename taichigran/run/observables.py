@@ -13,17 +13,17 @@ kinetic energies [J] and the mean coordination number (pair contacts per particl
 
 from __future__ import annotations
 
-import numpy as np
 
 from ..analysis.packing import PackingFraction, packing_fraction_centers, packing_fraction_surfaces
+from ..model.box import Box
 
 __all__ = ["packing_fraction_centers", "packing_fraction_surfaces", "packing_fractions", "measure"]
 
 
-def packing_fractions(position, radius, box_lo=None, box_hi=None) -> dict:
+def packing_fractions(position, radius, box: Box | None = None) -> dict:
     """The three packing fractions of one frame: position (N,3) [m], radius (N,) [m], the
-    container corners box_lo, box_hi (3,) [m] (cross-section and floor of the z-profile)."""
-    pf = PackingFraction().compute(position, radius, box_lo, box_hi)
+    container ``box`` (cross-section and floor of the z-profile)."""
+    pf = PackingFraction().compute(position, radius, box)
     return {
         "packing_fraction_centers": float(pf.centers),
         "packing_fraction_surfaces": float(pf.surfaces),
@@ -34,8 +34,7 @@ def packing_fractions(position, radius, box_lo=None, box_hi=None) -> dict:
 def measure(sim, state: dict) -> dict:
     """Every scalar observable of :data:`taichigran.io.h5md.OBSERVABLE_UNITS` for the current
     state of ``sim`` (``state`` = ``sim.get_state()`` at the same step)."""
-    lo, hi = sim.container_bounds()
-    values = packing_fractions(state["position"], state["radius"], lo, hi)
+    values = packing_fractions(state["position"], state["radius"], box_of(sim))
     ke_t, ke_r = sim.kinetic_energy()
     values.update(
         container_offset=float(state["container_offset"]),
@@ -47,7 +46,6 @@ def measure(sim, state: dict) -> dict:
     return values
 
 
-def box_of(sim) -> tuple[np.ndarray, np.ndarray]:
-    """H5MD box of the current container: (edges (3,) [m], offset = lower corner (3,) [m])."""
-    lo, hi = sim.container_bounds()
-    return np.asarray(hi - lo, dtype=np.float64), np.asarray(lo, dtype=np.float64)
+def box_of(sim) -> Box:
+    """The current container of ``sim`` (corners (3,) [m])."""
+    return Box(*sim.container_bounds())

@@ -68,11 +68,11 @@ class WriteFrames(Operation):
         if self.writer.last_frame_step is not None and self.writer.last_frame_step >= ctx.step:
             return  # already written (a resumed run replays its checkpoint step)
         s = ctx.state
-        edges, offset = box_of(ctx.sim)
+        box = box_of(ctx.sim)
         self.writer.write_frame(
             ctx.step, ctx.time, position=s["position"], velocity=s["velocity"],
             angular_velocity=s["angular_velocity"], orientation=s["orientation"],
-            box_edges=edges, box_offset=offset,
+            box_edges=box.edges, box_offset=box.lower,
         )
 
 

@@ -4,6 +4,7 @@ import numpy as np
 import pytest
 
 from taichigran.analysis import VelocityField
+from taichigran.model.box import Box
 
 L = 2e-3
 
@@ -20,7 +21,7 @@ def test_uniform_flow_with_the_container_motion_subtracted():
     wdot = 0.02 * np.sin(np.arange(t))  # container velocity w'(t) [m/s]
     vel = np.broadcast_to(u, pos.shape).copy()
     vel[..., 2] += wdot[:, None]
-    f = VelocityField(bins=(8, 6)).compute(pos, vel, container_velocity=wdot, box_lo=[0, 0, 0], box_hi=[L, L, L])
+    f = VelocityField(bins=(8, 6)).compute(pos, vel, container_velocity=wdot, box=Box([0, 0, 0], [L, L, L]))
     assert f.velocity_xz.shape == (6, 8, 2)
     occupied = np.asarray(f.counts) > 0
     assert occupied.all()
@@ -39,7 +40,7 @@ def test_solid_body_rotation_translational_and_angular_fields():
     vel = np.cross(omega_y, pos - c)
     spin = np.array([1.5, -2.0, 0.7])  # every particle spinning alike
     omega = np.broadcast_to(spin, pos.shape)
-    f = VelocityField(bins=10).compute(pos, vel, omega, box_lo=[0, 0, 0], box_hi=[L, L, L])
+    f = VelocityField(bins=10).compute(pos, vel, omega, box=Box([0, 0, 0], [L, L, L]))
     mean = np.asarray(f.mean_position)  # (nz, nx, 2): mean (x, z) in each bin
     expected_vx = omega_y[1] * (mean[..., 1] - c[2])
     expected_vz = -omega_y[1] * (mean[..., 0] - c[0])
@@ -57,6 +58,6 @@ def test_solid_body_rotation_translational_and_angular_fields():
 
 def test_empty_bins_are_nan():
     pos = np.array([[[0.1e-3, 0.1e-3, 0.1e-3]]])
-    f = VelocityField(bins=(4, 4)).compute(pos, np.ones((1, 1, 3)), box_lo=[0, 0, 0], box_hi=[L, L, L])
+    f = VelocityField(bins=(4, 4)).compute(pos, np.ones((1, 1, 3)), box=Box([0, 0, 0], [L, L, L]))
     assert np.isfinite(f.velocity_xz[0, 0]).all()
     assert np.isnan(f.velocity_xz[1:, :]).all()

@@ -34,8 +34,8 @@ def test_dump_reads_back_equal_in_id_order_and_feeds_the_msd(tmp_path):
     np.testing.assert_array_equal(fr.velocity[0], v[order])
     np.testing.assert_array_equal(fr.angular_velocity[0], omega[order])
     np.testing.assert_array_equal(fr.radius, radius[order])
-    np.testing.assert_array_equal(fr.box_lo[0], box[:, 0])
-    np.testing.assert_array_equal(fr.box_hi[0], box[:, 1])
+    np.testing.assert_array_equal(fr.box.lower[0], box[:, 0])
+    np.testing.assert_array_equal(fr.box.upper[0], box[:, 1])
     # ballistic motion read from the dump: MSD = <v^2> dt^2
     m = MSD(waiting_times=[0.0]).compute(fr.time, fr.position)
     np.testing.assert_allclose(m.msd[0], np.mean(np.sum(v**2, axis=1)) * np.asarray(m.lag_times) ** 2, rtol=1e-9)

@@ -4,6 +4,7 @@ import numpy as np
 import pytest
 
 from taichigran.analysis import PackingFraction, SolidFractionProfile, packing_fraction_centers, packing_fraction_surfaces
+from taichigran.model.box import Box
 
 D = 140e-6
 R = D / 2
@@ -30,7 +31,7 @@ def test_simple_cubic_lattice_all_three_definitions():
     # (b) surfaces' bounding box: n a x n a x m a -> pi/6 exactly
     assert packing_fraction_surfaces(pos, R) == pytest.approx(np.pi / 6, rel=1e-12)
     # (c) bulk plateau of the z-profile, container = the lattice's cell boundaries
-    pf = PackingFraction().compute(pos, np.full(len(pos), R), box_lo=[0, 0, 0], box_hi=[n * D, n * D, 2 * m * D])
+    pf = PackingFraction().compute(pos, np.full(len(pos), R), box=Box([0, 0, 0], [n * D, n * D, 2 * m * D]))
     assert pf.bulk == pytest.approx(np.pi / 6, rel=1e-3)
     z1, z2 = pf.bulk_range
     assert z1 == pytest.approx(3 * D) and z2 == pytest.approx(m * D - 3 * D, abs=0.2 * D)
@@ -45,14 +46,14 @@ def test_fcc_lattice_bulk_is_pi_over_3_sqrt2():
     n, layers = 4, 20
     pos = fcc(n, layers, a)
     lo, hi = [0, 0, 0], [n * a, n * a, (layers + 2) * a]
-    pf = PackingFraction().compute(pos, R, box_lo=lo, box_hi=hi)
+    pf = PackingFraction().compute(pos, R, box=Box(lo, hi))
     assert pf.bulk == pytest.approx(np.pi / (3 * np.sqrt(2)), rel=1e-3)
 
 
 def test_profile_is_exact_sphere_slab_volumes():
     pos = np.array([[0.5e-3, 0.5e-3, 0.3e-3], [0.2e-3, 0.7e-3, 0.41e-3]])
     r = np.array([70e-6, 50e-6])
-    prof = SolidFractionProfile(bin_width=7e-6).compute(pos, r, box_lo=[0, 0, 0], box_hi=[1e-3, 1e-3, 1e-3])
+    prof = SolidFractionProfile(bin_width=7e-6).compute(pos, r, box=Box([0, 0, 0], [1e-3, 1e-3, 1e-3]))
     area = 1e-6
     total = np.sum(prof.solid_fraction) * area * 7e-6
     assert total == pytest.approx(np.sum(4 / 3 * np.pi * r**3), rel=1e-12)
@@ -67,7 +68,7 @@ def test_profile_is_exact_sphere_slab_volumes():
 
 def test_a_shallow_bed_still_has_a_plateau_and_empty_input_fails():
     pos = simple_cubic(6, 6, 4)
-    pf = PackingFraction().compute(pos, R, box_lo=[0, 0, 0], box_hi=[6 * D, 6 * D, 10 * D])
+    pf = PackingFraction().compute(pos, R, box=Box([0, 0, 0], [6 * D, 6 * D, 10 * D]))
     assert np.isfinite(pf.bulk) and 0.3 < pf.bulk < 0.8
     from taichigran.errors import InputError
 

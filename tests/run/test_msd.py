@@ -1,11 +1,13 @@
-"""The on-the-fly (r)MSD accumulator against direct evaluation on synthetic trajectories."""
+"""The on-the-fly (r)MSD accumulator: its lag schedule, analytic motions, direct evaluation on
+synthetic trajectories, and checkpoint continuation."""
 
 import numpy as np
 import pytest
 
-from taichigran.run.msd import MSDAccumulator, displacements, log_spaced_steps, quaternion_rotation_sq
+from taichigran.model.msd import log_spaced_lags, squared_displacements
+from taichigran.run.msd import MSDAccumulator, lag_steps_of_run
 
-from support.quaternions import quat_mul, rotation_matrix  # noqa: F401
+from support.quaternions import quat_mul, rotation_matrix
 
 
 def synthetic_run(rng, n=20, steps=300, dt=1e-6):
@@ -30,24 +32,57 @@ def synthetic_run(rng, n=20, steps=300, dt=1e-6):
     return radius, omega, states, dt
 
 
-def test_log_spaced_steps():
-    s = log_spaced_steps(1000, 10)
-    assert s[0] == 1 and s[-1] == 1000 and np.all(np.diff(s) > 0)
-    assert len(s) <= 31
-    assert list(log_spaced_steps(5, 10)) == [1, 2, 3, 4, 5]
-    assert log_spaced_steps(0, 10).size == 0
+def test_lags_span_the_whole_run_and_include_the_per_particle_lags():
+    lags = lag_steps_of_run(1234, 10, [7, 5000])
+    np.testing.assert_array_equal(lags, np.union1d(log_spaced_lags(1234, 10, "decades"), [7]))
+    assert lags[-1] == 1234 and 5000 not in lags
+    acc = MSDAccumulator(dt=1e-6, n_steps=1234, waiting_steps=[200, 0], lags_per_decade=10,
+                         per_particle_lag_steps=[7, 5000], radius=np.ones(3))
+    np.testing.assert_array_equal(acc.lag_steps, lags)
+    np.testing.assert_array_equal(acc.waiting_steps, [0, 200])
+    # every event is a waiting time or a waiting time plus a lag within the run
+    ev = set(int(s) for s in acc.event_steps)
+    assert ev == {0, 200} | {int(s + l) for s in (0, 200) for l in lags if s + l <= 1234}
 
 
-def test_body_point_closed_form_equals_the_axis_average(rng):
-    q1 = rng.normal(size=(50, 4))
-    q1 /= np.linalg.norm(q1, axis=1, keepdims=True)
-    q2 = rng.normal(size=(50, 4))
-    q2 /= np.linalg.norm(q2, axis=1, keepdims=True)
-    dR = rotation_matrix(q2) - rotation_matrix(q1)
-    axis_average = np.sum(dR**2, axis=(1, 2)) / 3.0  # mean over e_x, e_y, e_z of |dR e|^2
-    np.testing.assert_allclose((8.0 / 3.0) * quaternion_rotation_sq(q1, q2), axis_average, rtol=1e-12, atol=1e-15)
-    # q and -q are the same rotation
-    np.testing.assert_allclose(quaternion_rotation_sq(q1, -q1), 0.0, atol=1e-30)
+def test_ballistic_particles_give_v2_lag2(rng):
+    n, steps, dt = 25, 500, 1e-6
+    vel = rng.normal(0, 0.05, (n, 3))
+    x0 = rng.uniform(0, 1e-3, (n, 3))
+    q = np.tile([1.0, 0, 0, 0], (n, 1))
+
+    def state(k):
+        return {"position": x0 + vel * k * dt, "container_offset": 0.0, "omega_abs_integral": np.zeros(n),
+                "omega_integral": np.zeros((n, 3)), "orientation": q}
+
+    acc = MSDAccumulator(dt=dt, n_steps=steps, waiting_steps=[0, 100], lags_per_decade=6,
+                         per_particle_lag_steps=[50], radius=np.full(n, 7e-5))
+    for s in acc.event_steps:
+        acc.update(int(s), state(int(s)))
+    res = acc.results
+    assert res.source == "on-the-fly"
+    v2 = np.mean(np.sum(vel**2, axis=1))
+    for w, sw in enumerate(res.waiting_times / dt):
+        reached = np.rint(sw + res.lag_steps) <= steps
+        np.testing.assert_allclose(res.translational[w, reached], v2 * res.lags[reached] ** 2, rtol=1e-9)
+        np.testing.assert_allclose(res.translational_container[w, reached], v2 * res.lags[reached] ** 2, rtol=1e-9)
+        assert np.all(np.isnan(res.translational[w, ~reached]))
+        np.testing.assert_allclose(res.per_particle["translational"][w, 0], np.sum(vel**2, axis=1) * (50 * dt) ** 2,
+                                   rtol=1e-9)
+    np.testing.assert_array_equal(res.rotational[np.isfinite(res.rotational)], 0.0)
+
+
+def test_random_walkers_give_6_D_lag(rng):
+    n, steps, dt, diff = 4000, 200, 1e-6, 1e-9
+    walk = np.cumsum(rng.normal(0, np.sqrt(2 * diff * dt), (steps + 1, n, 3)), axis=0)
+    q = np.tile([1.0, 0, 0, 0], (n, 1))
+    acc = MSDAccumulator(dt=dt, n_steps=steps, waiting_steps=[0], lags_per_decade=5, per_particle_lag_steps=[],
+                         radius=np.full(n, 7e-5))
+    for s in acc.event_steps:
+        s = int(s)
+        acc.update(s, {"position": walk[s], "container_offset": 0.0, "omega_abs_integral": np.zeros(n),
+                       "omega_integral": np.zeros((n, 3)), "orientation": q})
+    np.testing.assert_allclose(acc.means["translational"][0], 6 * diff * acc.lags, rtol=0.08)
 
 
 def test_accumulator_matches_direct_evaluation(rng):
@@ -80,7 +115,7 @@ def test_accumulator_matches_direct_evaluation(rng):
             bp = np.mean([np.sum((2e-5 * dR @ e) ** 2, axis=1) for e in np.eye(3)], axis=0)
             assert acc.means["body_point"][w, li] == pytest.approx(np.mean(bp), rel=1e-9)
     # per-particle values at lag 7; lag 1000 is beyond the run
-    sq = displacements(MSDAccumulator.reference(states[100]), states[107], radius, 2e-5)
+    sq = squared_displacements(MSDAccumulator.reference(states[100]), states[107], radius, 2e-5)
     np.testing.assert_array_equal(acc.per_particle["translational"][1, 0], sq["translational"])
     assert np.all(np.isnan(acc.per_particle["translational"][:, 1]))
     np.testing.assert_array_equal(acc.packing_fraction, [0.5, 0.5])
