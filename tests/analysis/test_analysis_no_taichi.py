@@ -19,6 +19,16 @@ def test_analysis_and_its_readers_do_not_import_taichi(make_run):
     subprocess.run([sys.executable, "-c", code], check=True, timeout=120)
 
 
+def test_io_config_and_model_import_neither_taichi_nor_the_analysis():
+    code = (
+        "import sys\n"
+        "import taichigran.config, taichigran.model.msd, taichigran.model.box, taichigran.io.h5md\n"
+        "bad = [m for m in sys.modules if m == 'taichi' or m.startswith('taichigran.analysis')]\n"
+        "assert not bad, bad\n"
+    )
+    subprocess.run([sys.executable, "-c", code], check=True, timeout=120)
+
+
 def test_plot_methods_draw_on_headless_axes():
     from taichigran.analysis import MSD, DWS, EnsembleAverage, LocalExponent, PackingFraction, VelocityField
 

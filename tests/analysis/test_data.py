@@ -54,3 +54,18 @@ def test_dump_times_from_the_file_and_missing_columns(tmp_path):
         frames_from_lammps_dump(bare, dt=1e-6)
     with pytest.raises(InputError):
         frames_from_lammps_dump(tmp_path / "missing.dump", dt=1e-6)
+
+
+def test_a_run_directory_reads_into_frames_msd_results_and_config(make_run):
+    from taichigran.analysis import RunData
+    from taichigran.model.msd import MSDResults
+
+    run = RunData(make_run("read", frames=5, xmu=0.1, seed=4))
+    assert run.config.run.seed == 4 and run.config.contact.xmu == 0.1
+    msd = run.msd
+    assert isinstance(msd, MSDResults) and msd.source == "on-the-fly"
+    assert msd.translational.shape == (len(msd.waiting_times), len(msd.lags)) and msd.has_rotation()
+    fr = run.frames()
+    assert fr.n_frames == 5 and fr.box.lower.shape == (5, 3)
+    np.testing.assert_allclose(fr.box.lower[:, 2], fr.container_offset, rtol=1e-12, atol=1e-20)  # floor at w(t)
+    assert np.all(fr.box.upper > fr.box.lower)
