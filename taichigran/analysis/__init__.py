@@ -3,15 +3,18 @@
 Classes follow freud: parameters in ``__init__``, ``compute(...)`` returns ``self``, results are
 read-only properties (units and shapes in their docstrings), ``plot(ax=None)`` draws them.
 
-- :mod:`.data`       the reader layer (run directories / H5MD, LAMMPS dumps)
-- :mod:`.packing`    packing fraction (three definitions), solid-fraction z-profile
-- :mod:`.msd`        MSD, rMSD, body-point MSD at waiting times; :func:`msd_from_frames`
-- :mod:`.exponents`  local exponent, power-law fits, regimes, plateau, Lindemann line
-- :mod:`.fields`     coarse-grained xz velocity and angular-velocity fields
-- :mod:`.dws`        predicted DWS g1(t) from (r)MSD
-- :mod:`.ensemble`   means and uncertainty bands over runs
-- :mod:`.figures`    the paper's figures
-- :mod:`.report`     ``analyze()`` and the ``taichigran analyze`` subcommand
+- :mod:`.data`          the reader layer (run directories / H5MD, LAMMPS dumps)
+- :mod:`.packing`       packing fraction (three definitions), solid-fraction z-profile
+- :mod:`.msd`           MSD, rMSD, body-point MSD from frames (the core: :mod:`taichigran.model.msd`)
+- :mod:`.exponents`     local exponent, power-law fits, regimes, plateau, Lindemann line
+- :mod:`.fields`        coarse-grained xz velocity and angular-velocity fields
+- :mod:`.dws`           predicted DWS g1(t) from (r)MSD
+- :mod:`.ensemble`      means and uncertainty bands over runs
+- :mod:`.grouping`      runs read for the report, ensembles of runs that differ only by seed
+- :mod:`.summary`       per-ensemble statistics: summary.json groups and typed curves
+- :mod:`.figure_choice` which figures the data allows, and their entries
+- :mod:`.figures`       the paper's figures from typed entries (:mod:`.figure_style`: the look)
+- :mod:`.report`        ``analyze()`` and the ``taichigran analyze`` subcommand
 """
 
 from ..model.msd import MSDResults, log_spaced_lags
