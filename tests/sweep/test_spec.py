@@ -135,3 +135,10 @@ def test_bundled_sweeps_expand_without_errors():
     gamma = load_sweep("presets/sweep-paper-gamma.toml")
     gammas = sorted({round(m.config.gamma, 2) for m in gamma.members})
     assert gammas[0] == 0.4 and gammas[-1] == 1.41 and len(gammas) == 6 and all(m.error is None for m in gamma.members)
+
+
+def test_sweep_files_are_told_from_presets():
+    from taichigran.sweep.spec import is_sweep_file
+
+    assert is_sweep_file("presets/sweep-quick.toml") and is_sweep_file("presets/sweep-paper.toml")
+    assert not is_sweep_file("presets/quick.toml") and not is_sweep_file("presets/missing.toml")
