@@ -97,7 +97,7 @@ def _run(args) -> int:
                                       memory=args.memory, walltime=args.walltime, queue=args.queue,
                                       log_directory=f"{sweep.out_dir}/dask-logs") as info:
                 print(f"taichigran sweep: {info.description}"
-                      + (f", {threads} threads per member" if threads else "")
+                      + (f", run.threads = {threads} per member" if threads else "")
                       + (f"; dashboard {info.dashboard}" if info.dashboard else ""), file=sys.stderr)
                 record = layout.read_record(sweep.out_dir)
                 with progress.LiveView(record, info.slots, info.dashboard) as view:
