@@ -79,7 +79,7 @@ def jobqueue_cluster(system: str, *, cores: int, memory: str, walltime: str | No
         raise InputError("--jobqueue needs --cores C (>= 1) and --memory M (e.g. 16GB)")
     kwargs = dict(cores=cores, memory=memory, processes=1, job_name=job_name,
                   worker_extra_args=["--resources", ",".join(f"{k}={v}" for k, v in RESOURCES.items())],
-                  scheduler_options={"dashboard_address": _dashboard_address()})
+                  scheduler_options={"dashboard_address": ":0"})  # any free port; the link is printed
     if walltime:
         kwargs["walltime"] = walltime
     if queue:
