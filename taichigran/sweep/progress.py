@@ -104,7 +104,8 @@ def table(rows, title: str):
     from rich.table import Table
 
     t = Table(title=title, title_justify="left", show_edge=False)
-    for col, kw in (("member", {"style": "bold"}), ("state", {}), ("simulated", {"justify": "right"}),
+    width = max((len(r["name"]) for r in rows), default=6)
+    for col, kw in (("member", {"style": "bold", "no_wrap": True, "min_width": width}), ("state", {}), ("simulated", {"justify": "right", "no_wrap": True}),
                     ("phi", {"justify": "right"}), ("left", {"justify": "right"}), ("note", {"overflow": "fold"})):
         t.add_column(col, **kw)
     ordered = sorted(rows, key=lambda r: STATE_ORDER.index(r["state"]))
@@ -133,7 +134,7 @@ def print_status(sweep_dir) -> int:
 
     record = layout.read_record(sweep_dir)
     rows = member_rows(record)
-    console = Console()
+    console = Console(width=max(120, Console().width))
     console.print(table(rows, title=f"sweep {sweep_dir}" + (f": {record['description']}" if record.get("description") else "")))
     console.print(headline(rows, slots=max(1, counts(rows)["running"])), highlight=False)
     return 0
