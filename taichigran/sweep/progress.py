@@ -2,8 +2,8 @@
 
 Both read the same things: the sweep record (``sweep.json``: members and their cost estimates
 from the cost model of ``taichigran info``) and each member's ``status.json`` and lock. The ETA
-is the estimated wall time still ahead of the unfinished members, shared among the members
-that run at once.
+is the estimated wall time still ahead of the unfinished members (a shaking member's from its
+own speed), shared among the members that run at once.
 """
 
 from __future__ import annotations
@@ -56,7 +56,10 @@ def _remaining(state: str, st: dict, est: dict):
         return 0.0 if state in ("done", "failed") else None
     phase = st.get("phase")
     if phase == "shake" and st.get("total"):
-        return shake * max(0.0, 1.0 - float(st.get("completed", 0)) / float(st["total"]))
+        left = max(0.0, float(st["total"]) - float(st.get("completed", 0)))
+        if state == "running" and st.get("rate"):
+            return left / float(st["rate"])  # the member's own speed
+        return shake * left / float(st["total"])
     if phase == "settle" and st.get("total"):
         return shake + settle * max(0.1, 1.0 - float(st.get("t") or 0) / max(settle, 1e-9))
     return settle + shake
