@@ -7,12 +7,9 @@ Keys: Space pause, N step, S start shaking, R reset, C colour mode, X cut plane,
 arrows / left-drag orbit, + - zoom, Esc quit. See taichigran/render/sandbox.py.
 """
 
-import argparse
 import sys
 
-from taichigran.render.cli import main, register
+from taichigran.cli import main
 
 if __name__ == "__main__":
-    parser = argparse.ArgumentParser(prog="sandbox")
-    register(parser.add_subparsers(dest="command"))
-    sys.exit(main(parser.parse_args(["sandbox"] + sys.argv[1:])))
+    sys.exit(main(["sandbox"] + sys.argv[1:]))

@@ -14,8 +14,6 @@ taichigran runs with its default (0.03 d), LAMMPS with ``--lammps-skin`` (defaul
 ran LAMMPS at least as fast as 0.03 d here); both are printed.
 """
 
-import argparse
-import json
 import math
 import os
 import platform
@@ -25,7 +23,6 @@ import time
 import numpy as np
 
 from .config import Config
-from .errors import InputError
 
 PAPER_N = 20000
 PAPER_BOX = 0.004
@@ -119,7 +116,7 @@ def time_engine(packing: dict, xmu: float, steps: int, warmup: int, arch: str, t
     elapsed = time.perf_counter() - t1
     state = sim.get_state() if keep_state else None
     result = {
-        "engine": "taichigran", "n": n, "xmu": xmu, "steps": steps, "seconds": elapsed,
+        "engine": "taichigran", "n": n, "xmu": xmu, "steps": steps, "steps_run": int(sim.shaking_steps), "seconds": elapsed,
         "ms_per_step": 1e3 * elapsed / steps, "compile_and_setup_s": t_compile,
         "particle_steps_per_s": n * steps / elapsed,
         "simulated_s_per_hour": 3600.0 / (elapsed / steps) * cfg.run.dt, "dt": cfg.run.dt,
@@ -143,6 +140,7 @@ def time_lammps(engine_result: dict, steps: int, warmup: int, threads: int, skin
     n = len(s["radius"])
     return {
         "engine": f"LAMMPS {r.get('version', '')}", "n": n, "xmu": engine_result["xmu"], "steps": steps,
+        "steps_run": int(r["step"]),
         "seconds": r["seconds"], "ms_per_step": 1e3 * r["seconds_per_step"],
         "particle_steps_per_s": r["particle_steps_per_second"],
         "simulated_s_per_hour": 3600.0 / r["seconds_per_step"] * cfg.run.dt, "skin": skin, "dt": cfg.run.dt,
@@ -158,7 +156,8 @@ def combine_rounds(runs: list) -> dict:
     out.update(steps=steps, seconds=seconds, ms_per_step=1e3 * seconds / steps,
                particle_steps_per_s=out["n"] * steps / seconds,
                simulated_s_per_hour=3600.0 / (seconds / steps) * out["dt"],
-               rounds=len(runs), round_ms_per_step=[r["ms_per_step"] for r in runs])
+               rounds=len(runs), round_ms_per_step=[r["ms_per_step"] for r in runs],
+               round_steps=[r["steps"] for r in runs], round_steps_run=[r["steps_run"] for r in runs])
     if "compile_and_setup_s" in runs[0]:
         out["compile_and_setup_s"] = runs[0]["compile_and_setup_s"]
     return out
@@ -168,127 +167,56 @@ def peak_rss_bytes() -> int:
     return resource.getrusage(resource.RUSAGE_SELF).ru_maxrss * 1024
 
 
-def register(subparsers) -> None:
-    p = subparsers.add_parser("bench", help="engine throughput on a settled, shaken box (optionally against LAMMPS)",
-                              description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
-    p.add_argument("--n", type=int, default=PAPER_N, help="particles (default 20000)")
-    p.add_argument("--steps", type=int, default=2000, help="timed steps per case (default 2000)")
-    p.add_argument("--warmup", type=int, default=200, help="untimed steps after compilation (default 200)")
-    p.add_argument("--rounds", type=int, default=3,
-                   help="split the timed steps into this many rounds, alternating with LAMMPS' (default 3)")
-    p.add_argument("--arch", default="cpu", help="Taichi backend: cpu, gpu, cuda, vulkan (default cpu)")
-    p.add_argument("--threads", type=int, default=0, help="CPU threads (0 = all cores)")
-    p.add_argument("--xmu", default="0,0.1", help="comma-separated friction coefficients (default 0,0.1)")
-    p.add_argument("--vs-lammps", action="store_true", help="run LAMMPS on the same state and print the ratio")
-    p.add_argument("--lammps-skin", type=float, default=0.1,
-                   help="LAMMPS' Verlet skin in particle diameters (default 0.1)")
-    p.add_argument("--scaling", default="", help="comma-separated N for a scaling table, e.g. 2000,20000,80000,180000")
-    p.add_argument("--json", default="", help="also write the results to this JSON file")
-    p.set_defaults(func=main)
+def round_steps(steps: int, rounds: int) -> list[int]:
+    """``steps`` split into ``rounds`` rounds as evenly as possible (the first ones one longer)."""
+    return [steps // rounds + (1 if r < steps % rounds else 0) for r in range(rounds)]
 
 
-def _parse_list(text, cast, name):
-    try:
-        return [cast(v) for v in text.split(",") if v.strip()]
-    except ValueError:
-        raise InputError(f"--{name} expects comma-separated numbers, got {text!r}") from None
-
-
-def main(args) -> int:
-    from rich.console import Console
-    from rich.table import Table
-
-    console = Console(width=max(120, Console().width))
-    xmus = _parse_list(args.xmu, float, "xmu")
-    scaling = _parse_list(args.scaling, int, "scaling")
-    if args.n < 2 or args.steps < 1 or any(n < 2 for n in scaling):
-        raise InputError("bench needs --n >= 2 and --steps >= 1")
-    if not 1 <= args.rounds <= args.steps:
-        raise InputError(f"--rounds must be between 1 and --steps ({args.steps}), got {args.rounds}")
-    if not args.lammps_skin > 0:
-        raise InputError(f"--lammps-skin must be > 0 (particle diameters), got {args.lammps_skin:g}")
-    if args.vs_lammps:
-        from .io import lammps
-
-        if not lammps.lammps_available():
-            raise InputError(f"--vs-lammps needs LAMMPS' Python module: {lammps.INSTALL_HINT}")
-    threads = args.threads or os.cpu_count()
-    log = lambda msg: console.print(msg, style="dim")  # noqa: E731
-    base_n = min(args.n, PAPER_N)
+def run_cases(packing: dict, xmus, steps: int, warmup: int, rounds: int, arch: str, threads: int,
+              lammps_threads: int = 0, lammps_skin: float | None = None) -> list[dict]:
+    """One result per friction coefficient in ``xmus``: our engine on ``packing`` for ``steps``
+    timed steps in ``rounds`` rounds (:func:`combine_rounds`); with ``lammps_skin`` [particle
+    diameters], each of our rounds is followed by a LAMMPS round on the same state, and the result
+    holds ``lammps`` (its combined rounds), ``ratio`` (LAMMPS ms/step over ours) and
+    ``round_ratios``."""
     rows = []
-    packing = packing_for(args.n, base_n, args.arch, args.threads, log)
     for xmu in xmus:
         ours_rounds, lammps_rounds = [], []
-        for r in range(args.rounds):
-            steps = args.steps // args.rounds + (1 if r < args.steps % args.rounds else 0)
-            ours = time_engine(packing, xmu, steps, args.warmup, args.arch, args.threads)
+        for k in round_steps(steps, rounds):
+            ours = time_engine(packing, xmu, k, warmup, arch, threads)
             ours_rounds.append(ours)
-            if args.vs_lammps:
-                lammps_rounds.append(time_lammps(ours, steps, args.warmup, threads,
-                                                 args.lammps_skin * ours["cfg"].particles.diameter))
+            if lammps_skin is not None:
+                lammps_rounds.append(time_lammps(ours, k, warmup, lammps_threads,
+                                                 lammps_skin * ours["cfg"].particles.diameter))
         row = combine_rounds(ours_rounds)
-        if args.vs_lammps:
+        if lammps_rounds:
             theirs = combine_rounds(lammps_rounds)
             row["lammps"] = theirs
             row["ratio"] = theirs["ms_per_step"] / row["ms_per_step"]
             row["round_ratios"] = [b / a for a, b in zip(row["round_ms_per_step"], theirs["round_ms_per_step"])]
         rows.append(row)
+    return rows
 
-    table = Table(title=f"taichigran bench: {platform.node()} · {os.cpu_count()} cores · {threads} threads · arch {args.arch}")
-    for col in ("engine", "N", "xmu", "skin/d", "ms/step", "particle-steps/s", "sim s / wall h", "compile+setup s"):
-        table.add_column(col, justify="right")
-    if args.vs_lammps:
-        table.add_column("speed-up", justify="right")
-    for row in rows:
-        d = row["cfg"].particles.diameter
-        cells = [f"taichigran ({row['schedule']})", str(row["n"]), f"{row['xmu']:g}", f"{row['skin'] / d:.2g}",
-                 f"{row['ms_per_step']:.3f}",
-                 f"{row['particle_steps_per_s']:.3g}", f"{row['simulated_s_per_hour']:.3g}",
-                 f"{row['compile_and_setup_s']:.1f}"]
-        if args.vs_lammps:
-            cells.append(f"{row['ratio']:.2f}x")
-        table.add_row(*cells)
-        if args.vs_lammps:
-            lam = row["lammps"]
-            table.add_row(lam["engine"], str(lam["n"]), f"{lam['xmu']:g}", f"{lam['skin'] / d:.2g}", f"{lam['ms_per_step']:.3f}",
-                          f"{lam['particle_steps_per_s']:.3g}", f"{lam['simulated_s_per_hour']:.3g}", "", "")
-    console.print(table)
-    if args.vs_lammps and args.rounds > 1:
-        for row in rows:
-            console.print(f"xmu = {row['xmu']:g}: speed-up per round " +
-                          ", ".join(f"{q:.2f}x" for q in row["round_ratios"]) +
-                          f" (median {float(np.median(row['round_ratios'])):.2f}x)")
-    console.print(f"fields: {rows[0]['bytes_per_particle']:.0f} bytes/particle; "
-                  f"process peak RSS {peak_rss_bytes() / 1e6:.0f} MB; "
-                  f"contacts/particle {rows[0]['contacts_per_particle']:.2f}")
 
-    scale_rows = []
-    if scaling:
-        st = Table(title="scaling (xmu = 0; N > 20000: the 20000-sphere packing tiled k x k in x, y)")
-        for col in ("N", "schedule", "ms/step", "ns / particle-step", "particle-steps/s", "field bytes/particle",
-                    "peak RSS MB"):
-            st.add_column(col, justify="right")
-        for n in scaling:
-            pk = packing_for(n, min(n, PAPER_N), args.arch, args.threads, log)
-            steps = max(50, args.steps * PAPER_N // max(n, 1) // 4)
-            res = time_engine(pk, 0.0, steps, max(1, args.warmup // 4), args.arch, args.threads, keep_state=False)
-            del pk
-            res["peak_rss_bytes"] = peak_rss_bytes()
-            scale_rows.append(res)
-            st.add_row(str(res["n"]), res["schedule"], f"{res['ms_per_step']:.3f}", f"{1e9 / res['particle_steps_per_s']:.1f}",
-                       f"{res['particle_steps_per_s']:.3g}", f"{res['bytes_per_particle']:.0f}",
-                       f"{res['peak_rss_bytes'] / 1e6:.0f}")
-        console.print(st)
-        if len(scale_rows) > 1 and scale_rows[-1]["n"] > scale_rows[0]["n"]:
-            a, b = scale_rows[-2], scale_rows[-1]
-            marginal = (b["peak_rss_bytes"] - a["peak_rss_bytes"]) / b["n"]
-            console.print(f"peak memory per particle: the process peak grew by {marginal:.0f} bytes per particle "
-                          f"during the N = {b['n']} case (its fields, packing and copies are all new)")
-    if args.json:
-        def clean(r):
-            return {k: (clean(v) if isinstance(v, dict) else v) for k, v in r.items() if k not in ("state", "cfg")}
-        with open(args.json, "w") as fh:
-            json.dump({"cases": [clean(r) for r in rows], "scaling": [clean(r) for r in scale_rows],
-                       "machine": {"node": platform.node(), "cores": os.cpu_count(), "threads": threads,
-                                   "processor": platform.processor()}}, fh, indent=1)
-    return 0
+def run_scaling(sizes, steps: int, warmup: int, arch: str, threads: int, log) -> list[dict]:
+    """xmu = 0 on packings of about each N in ``sizes`` (tiled beyond 20000), with fewer steps for
+    larger N (``steps`` x 20000 / N / 4, at least 50), each with the process' peak RSS after it."""
+    out = []
+    for n in sizes:
+        pk = packing_for(n, min(n, PAPER_N), arch, threads, log)
+        res = time_engine(pk, 0.0, max(50, steps * PAPER_N // max(n, 1) // 4), max(1, warmup // 4), arch, threads,
+                          keep_state=False)
+        del pk
+        res["peak_rss_bytes"] = peak_rss_bytes()
+        out.append(res)
+    return out
+
+
+def to_json(rows: list, scale_rows: list, threads: int) -> dict:
+    """The JSON document of a benchmark: cases, scaling and the machine."""
+    def clean(r):
+        return {k: (clean(v) if isinstance(v, dict) else v) for k, v in r.items() if k not in ("state", "cfg")}
+
+    return {"cases": [clean(r) for r in rows], "scaling": [clean(r) for r in scale_rows],
+            "machine": {"node": platform.node(), "cores": os.cpu_count(), "threads": threads,
+                        "processor": platform.processor()}}

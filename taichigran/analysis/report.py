@@ -28,7 +28,6 @@ from __future__ import annotations
 import json
 import math
 import os
-import sys
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -690,83 +689,3 @@ def _jsonable(obj):
     if isinstance(obj, np.bool_):
         return bool(obj)
     return obj
-
-
-# ---- command line -------------------------------------------------------------------------------
-def register(subparsers):
-    """Add the ``analyze`` subcommand to an argparse ``subparsers`` object; returns its parser."""
-    p = subparsers.add_parser(
-        "analyze",
-        help="figures and summary.json from run directories",
-        description="Write the paper's figures (PNG, PDF) and summary.json for one run or an ensemble "
-        "of runs (runs differing only by seed are averaged).",
-    )
-    add_arguments(p)
-    p.set_defaults(func=main)
-    return p
-
-
-def add_arguments(p):
-    p.add_argument("run_dirs", nargs="+", metavar="RUN_DIR", help="run directories (or their trajectory.h5)")
-    p.add_argument("--out", metavar="DIR", default=None, help="output folder (default RUN_DIR/analysis)")
-    p.add_argument("--figures", default="all",
-                   help=f"all, or a comma-separated subset of {','.join(FIGURES)} (default all)")
-    p.add_argument("--msd-lag", type=float, default=0.1, metavar="S", help="fixed lag of Fig. 4 [s] (default 0.1)")
-    p.add_argument("--fit-min", type=float, default=0.5, metavar="S", help="exponent fits over lags >= S [s] (default 0.5)")
-    p.add_argument("--fit-max", type=float, default=None, metavar="S", help="and <= S [s] (default none)")
-    p.add_argument("--error", choices=("stderr", "bootstrap"), default="stderr", help="ensemble uncertainty")
-    p.add_argument("--dws-geometry", choices=GEOMETRIES, default=DEFAULT_DWS["geometry"])
-    p.add_argument("--wavelength", type=float, default=DEFAULT_DWS["wavelength"], metavar="M", help="laser wavelength [m] (default 532e-9)")
-    p.add_argument("--refractive-index", type=float, default=DEFAULT_DWS["refractive_index"], help="medium index (default 1, air)")
-    p.add_argument("--dws-gamma", type=float, default=DEFAULT_DWS["gamma"], help="backscattering gamma (default 2)")
-    p.add_argument("--thickness", type=float, default=None, metavar="M", help="sample thickness L [m] (transmission)")
-    p.add_argument("--lstar", type=float, default=None, metavar="M", help="transport mean free path l* [m] (transmission)")
-    p.add_argument("--dws-c", type=float, default=None, metavar="C", help="C [1/m^2] (linear geometry)")
-    p.add_argument("--field-frames", type=int, default=10, metavar="K", help="frames averaged in the velocity fields")
-
-
-def _dws_from_args(args) -> dict:
-    g = args.dws_geometry
-    if g == "backscattering":
-        return {"geometry": g, "wavelength": args.wavelength, "refractive_index": args.refractive_index, "gamma": args.dws_gamma}
-    if g == "transmission":
-        return {"geometry": g, "wavelength": args.wavelength, "refractive_index": args.refractive_index,
-                "thickness": args.thickness, "transport_mean_free_path": args.lstar}
-    return {"geometry": g, "coefficient": args.dws_c}
-
-
-def main(args) -> int:
-    """Run ``taichigran analyze`` from parsed arguments; returns the exit code (0 ok, 2 bad input)."""
-    try:
-        summary = analyze(
-            args.run_dirs, out_dir=args.out, figures=args.figures, msd_lag=args.msd_lag,
-            fit_window=(args.fit_min, args.fit_max), dws=_dws_from_args(args), error=args.error,
-            field_frames=args.field_frames,
-        )
-    except InputError as exc:
-        print(f"taichigran analyze: error: {' '.join(str(exc).split())}", file=sys.stderr)
-        return 2
-    except OSError as exc:  # writing the figures or summary.json
-        print(f"taichigran analyze: error: cannot write {exc.filename or 'the output'}: {exc.strerror or exc}", file=sys.stderr)
-        return 2
-    out = summary["out_dir"]
-    written = summary["figures"]["written"]
-    print(f"analysis of {summary['n_runs']} run(s) in {len(summary['groups'])} ensemble(s) -> {out}")
-    for name, paths in written.items():
-        print(f"  {name:10s} {os.path.basename(paths[0])} (+ .pdf)")
-    for name, why in summary["figures"]["skipped"].items():
-        print(f"  {name:10s} skipped: {why}")
-    print(f"  summary    {os.path.join(out, 'summary.json')}")
-    return 0
-
-
-def _standalone(argv=None) -> int:
-    import argparse
-
-    parser = argparse.ArgumentParser(prog="python -m taichigran.analysis.report")
-    add_arguments(parser)
-    return main(parser.parse_args(argv))
-
-
-if __name__ == "__main__":
-    sys.exit(_standalone())

@@ -11,25 +11,32 @@
   shaking step, whether the run is complete, wall time spent);
 - ``/msd``: the (r)MSD accumulator (:meth:`taichigran.run.msd.MSDAccumulator.state_dict`);
 - ``/writers``: how many frames and observable rows ``trajectory.h5`` held at this step;
-- attribute ``config_toml``: the resolved config.
+- attribute ``config_toml``: the resolved config;
+- attribute ``content_sha256``: the SHA-256 of all of the above, value for value (:func:`content_digest`),
+  in the checksummed metadata of an HDF5 1.10 file: a checkpoint damaged anywhere (a zeroed block,
+  a flipped byte) fails to load instead of loading different values.
 
 :func:`save_checkpoint` writes ``PATH.tmp``, fsyncs it and renames it over ``PATH``
 (``os.replace``): a crash at any moment leaves either the previous or the new checkpoint, never a
 partial one. :func:`load_checkpoint` raises :class:`~taichigran.errors.InputError` with one line for
-a missing, truncated or corrupt file.
+a missing file, :class:`~taichigran.errors.DamagedFileError` for a truncated or damaged one (a file
+without ``content_sha256``, from before it was added, loads unchecked).
 """
 
 from __future__ import annotations
 
+import hashlib
 import os
 from dataclasses import dataclass, field
 
 import numpy as np
 
-from ..errors import InputError
+from ..errors import DamagedFileError, InputError
 from .files import remove_if_present, replace_durably
 
 FORMAT_VERSION = 1
+#: HDF5 1.10 file format: checksummed superblock, object headers and indexes
+_LIBVER = ("v110", "latest")
 
 
 @dataclass
@@ -144,6 +151,40 @@ def _nest(flat: dict) -> dict:
     return out
 
 
+def content_digest(ck: Checkpoint) -> str:
+    """SHA-256 of a checkpoint's content: every key, type, dtype, shape and value, in sorted key
+    order (the order in which HDF5 lists a group), so that a checkpoint read back has the digest it
+    was written with."""
+    h = hashlib.sha256()
+
+    def feed(tag: str, payload: bytes = b""):
+        h.update(tag.encode() + b"\0" + len(payload).to_bytes(8, "little") + payload)
+
+    def walk(value):
+        if isinstance(value, dict):
+            feed("dict", str(len(value)).encode())
+            for k in sorted(value, key=str):
+                feed("key", str(k).encode())
+                walk(value[k])
+        elif isinstance(value, (list, tuple)):
+            feed(type(value).__name__, str(len(value)).encode())
+            for v in value:
+                walk(v)
+        elif value is None:
+            feed("none")
+        elif isinstance(value, (np.ndarray, np.generic)):
+            a = np.ascontiguousarray(value)
+            feed(f"array {a.dtype.str} {a.shape}", a.tobytes())
+        elif isinstance(value, (bool, int, float, str)):
+            feed(type(value).__name__, repr(value).encode())
+        else:
+            raise TypeError(f"checkpoint entry of unsupported type {type(value).__name__}")
+
+    walk({"format_version": FORMAT_VERSION, "config_toml": ck.config_toml, "engine": ck.engine, "state": ck.state,
+          "run": ck.run, "writers": ck.writers, "msd": ck.msd})
+    return h.hexdigest()
+
+
 # ---- public API ------------------------------------------------------------------------------------
 def save_checkpoint(path, ck: Checkpoint) -> None:
     """Write ``ck`` to ``path`` atomically (temporary file in the same folder, fsync, os.replace)."""
@@ -152,8 +193,9 @@ def save_checkpoint(path, ck: Checkpoint) -> None:
     path = os.fspath(path)
     tmp = path + ".tmp"
     try:
-        with h5py.File(tmp, "w") as f:
+        with h5py.File(tmp, "w", libver=_LIBVER) as f:
             f.attrs["format_version"] = FORMAT_VERSION
+            f.attrs["content_sha256"] = np.bytes_(content_digest(ck))  # fixed length: in the checksummed header
             f.attrs.create("config_toml", ck.config_toml, dtype=h5py.string_dtype("utf-8"))
             for name, tree in (("engine", ck.engine), ("state", ck.state), ("run", ck.run), ("writers", ck.writers)):
                 _write_value(f, name, dict(tree))
@@ -189,9 +231,17 @@ def load_checkpoint(path) -> Checkpoint:
             run = _read_value(f["run"])
             writers = _read_value(f["writers"])
             msd = _flatten(_read_value(f["msd"])) if "msd" in f else None
+            digest = f.attrs.get("content_sha256")
     except InputError:
         raise
-    except (OSError, KeyError, RuntimeError, ValueError) as exc:
+    except (OSError, KeyError, RuntimeError, ValueError, TypeError, IndexError) as exc:
         msg = str(exc).strip().splitlines()[0] if str(exc).strip() else type(exc).__name__
-        raise InputError(f"{path} is not a readable checkpoint, corrupt or truncated ({msg})") from None
-    return Checkpoint(engine=engine, state=state, run=run, msd=msd, writers=writers, config_toml=config_toml)
+        raise DamagedFileError(path, f"not a readable checkpoint, corrupt or truncated: {msg}") from None
+    ck = Checkpoint(engine=engine, state=state, run=run, msd=msd, writers=writers, config_toml=config_toml)
+    if digest is not None and _text(digest) != content_digest(ck):
+        raise DamagedFileError(path, "its content does not match its checksum")
+    return ck
+
+
+def _text(value) -> str:
+    return value.decode("ascii", errors="replace") if isinstance(value, bytes) else str(value)

@@ -17,6 +17,12 @@ shaking time [s]. Every value dataset with a physical dimension has a ``unit`` a
 the H5MD units module prescribes (space-separated factors, signed powers: ``"m s-1"``, ``"m+2"``).
 Datasets are chunked, gzip-compressed and extendable; the file is flushed after every write.
 
+Damage: every dataset is written with HDF5's Fletcher-32 checksum filter and ``/parameters`` holds
+``config_toml_sha256`` (the SHA-256 of ``config_toml``, whose variable-length text HDF5 does not
+checksum); the file format (HDF5 1.10) checksums all metadata. So a truncated file, a zeroed block
+or a flipped byte reads as an error (:class:`~taichigran.errors.DamagedFileError`), never as
+different values. Files written before the checksums were added still read, unchecked.
+
 Crash safety: the writer works in HDF5's single-writer/multiple-reader (SWMR) mode, whose ordered
 flushes leave the file valid whatever instant the process dies at, so that everything flushed
 before a checkpoint survives a SIGKILL or a power cut. (Without SWMR a chunk rewritten after the last
@@ -39,18 +45,22 @@ Reading, for the analysis and render code::
         i = tr.first_frame_reaching(0.604)          # index of the first frame with phi_centres >= 0.604
 
 A missing, truncated or corrupt file, or an HDF5 file that is not a taichigran H5MD trajectory,
-raises :class:`~taichigran.errors.InputError` with a one-line message.
+raises :class:`~taichigran.errors.InputError` with a one-line message naming the file
+(:class:`~taichigran.errors.DamagedFileError` when the file is damaged); :meth:`TrajectoryReader.verify`
+reads every value once to find damage anywhere.
 """
 
 from __future__ import annotations
 
+import contextlib
 import getpass
+import hashlib
 import os
 from dataclasses import dataclass
 
 import numpy as np
 
-from ..errors import InputError
+from ..errors import DamagedFileError, InputError
 from .files import remove_if_present, replace_durably
 
 H5MD_VERSION = (1, 1)
@@ -77,7 +87,9 @@ OBSERVABLE_UNITS = {
 #: the (r)MSD quantities of ``/observables/msd`` (all [m+2])
 MSD_QUANTITIES = ("translational", "translational_container", "rotational", "rotational_vector", "body_point")
 
-_COMPRESSION = dict(compression="gzip", compression_opts=4, shuffle=True)
+#: HDF5's Fletcher-32 checksum of every chunk: a damaged chunk fails to read instead of reading wrong
+_CHECKSUM = dict(fletcher32=True)
+_COMPRESSION = dict(compression="gzip", compression_opts=4, shuffle=True, **_CHECKSUM)
 #: file format bounds: HDF5 1.10 is the oldest format with SWMR
 _LIBVER = ("v110", "latest")
 
@@ -105,6 +117,18 @@ def _fixed_string(text: str) -> np.bytes_:
 
 def _particle_chunk(n: int) -> int:
     return max(1, min(n, 32768))
+
+
+def _checked_dataset(group, name, data):
+    """A time-independent dataset, chunked so that it can carry the checksum filter (values as given)."""
+    data = np.asarray(data)
+    if data.size == 0 or data.ndim == 0:
+        return group.create_dataset(name, data=data)
+    return group.create_dataset(name, data=data, chunks=True, **_CHECKSUM)
+
+
+def _sha256(text: str) -> str:
+    return hashlib.sha256(text.encode("utf-8")).hexdigest()
 
 
 def _attr_value(value):
@@ -181,9 +205,9 @@ class TrajectoryWriter:
                 g = box.create_group(name)
                 g["step"], g["time"] = pos["step"], pos["time"]
                 self._new_value(g, (3,), "m")
-            _set_unit(p.create_dataset("radius", data=radius), "m")
-            _set_unit(p.create_dataset("mass", data=mass), "kg")
-            p.create_dataset("id", data=np.arange(n, dtype=np.int64))
+            _set_unit(_checked_dataset(p, "radius", radius), "m")
+            _set_unit(_checked_dataset(p, "mass", mass), "kg")
+            _checked_dataset(p, "id", np.arange(n, dtype=np.int64))
 
             obs = f.create_group("observables")
             first = None
@@ -199,7 +223,9 @@ class TrajectoryWriter:
                 self._create_msd(obs, msd_layout)
 
             par = f.create_group("parameters")
-            par.attrs.create("config_toml", config.to_toml(), dtype=h5py.string_dtype("utf-8"))
+            toml = config.to_toml()
+            par.attrs.create("config_toml", toml, dtype=h5py.string_dtype("utf-8"))
+            par.attrs["config_toml_sha256"] = np.bytes_(_sha256(toml))  # fixed length: in the checksummed header
             for section, table in config.to_dict().items():
                 s = par.create_group(section)
                 for key, value in table.items():
@@ -214,8 +240,8 @@ class TrajectoryWriter:
     # ---- construction helpers ---------------------------------------------------------------------
     @staticmethod
     def _new_step_time(group):
-        group.create_dataset("step", shape=(0,), maxshape=(None,), dtype=np.int64, chunks=(1024,))
-        t = group.create_dataset("time", shape=(0,), maxshape=(None,), dtype=np.float64, chunks=(1024,))
+        group.create_dataset("step", shape=(0,), maxshape=(None,), dtype=np.int64, chunks=(1024,), **_CHECKSUM)
+        t = group.create_dataset("time", shape=(0,), maxshape=(None,), dtype=np.float64, chunks=(1024,), **_CHECKSUM)
         _set_unit(t, "s")
 
     def _new_value(self, group, item_shape, unit, chunk_particles=False):
@@ -237,14 +263,14 @@ class TrajectoryWriter:
         n, nw, nl, npp = self.n_particles, len(w), len(lags), len(pp)
         g = obs.create_group("msd")
         g.attrs["body_point_radius"] = float(layout["body_point_radius"])
-        _set_unit(g.create_dataset("waiting_times", data=w), "s")
-        _set_unit(g.create_dataset("lags", data=lags), "s")
-        g.create_dataset("lag_steps", data=lag_steps)
-        g.create_dataset("packing_fraction", data=np.full(nw, np.nan))
+        _set_unit(_checked_dataset(g, "waiting_times", w), "s")
+        _set_unit(_checked_dataset(g, "lags", lags), "s")
+        _checked_dataset(g, "lag_steps", lag_steps)
+        _checked_dataset(g, "packing_fraction", np.full(nw, np.nan))
         for q in MSD_QUANTITIES:
-            _set_unit(g.create_dataset(q, data=np.full((nw, nl), np.nan)), "m+2")
+            _set_unit(_checked_dataset(g, q, np.full((nw, nl), np.nan)), "m+2")
         ppg = g.create_group("per_particle")
-        _set_unit(ppg.create_dataset("lags", data=pp), "s")
+        _set_unit(_checked_dataset(ppg, "lags", pp), "s")
         for q in MSD_QUANTITIES:
             d = ppg.create_dataset(
                 q, shape=(nw, npp, n), dtype=np.float64, fillvalue=np.nan,
@@ -273,12 +299,15 @@ class TrajectoryWriter:
         after that checkpoint is dropped and will be written again identically.
 
         A file still marked open by a writer that was killed, or one in a format older than SWMR,
-        is first rebuilt (:func:`rebuild`)."""
+        is first rebuilt (:func:`rebuild`). The rows kept are read once first
+        (:meth:`TrajectoryReader.verify`): a damaged file raises DamagedFileError untouched."""
         h5py = _h5py()
         self = cls.__new__(cls)
         self.path = os.fspath(path)
         if not os.path.exists(self.path):
             raise InputError(f"trajectory not found: {self.path}")
+        with TrajectoryReader(self.path) as reader:
+            reader.verify(frames=frames, observables=observables)
         try:
             f = h5py.File(self.path, "r+", libver=_LIBVER)
         except OSError as exc:
@@ -432,7 +461,8 @@ def _marked_open(exc: OSError) -> bool:
 
 def open_readonly(path):
     """Open an HDF5 file for reading without file locking; a file that a running (or killed) SWMR
-    writer marks open is opened in SWMR read mode. OSError when it cannot be opened."""
+    writer marks open is opened in SWMR read mode. OSError when it cannot be opened (missing,
+    not HDF5, truncated, damaged superblock)."""
     h5py = _h5py()
     path = os.fspath(path)
     try:
@@ -549,7 +579,7 @@ class TrajectoryReader:
             raise InputError(f"trajectory not found: {path}")
         try:
             self._file = open_readonly(path)
-        except OSError as exc:
+        except (OSError, RuntimeError, ValueError) as exc:
             raise InputError(f"{path} is not a readable HDF5 file, corrupt or truncated ({_short(exc)})") from None
         try:
             f = self._file
@@ -568,7 +598,19 @@ class TrajectoryReader:
             self._file.close()
             raise InputError(f"{path} has H5MD version {version}, expected 1.x")
         #: number of frames actually readable (the shortest of the hard-linked value datasets)
-        self.n_frames = min([len(self.frame_steps)] + [self._value(n).shape[0] for n in self.frame_elements])
+        with self._reading():
+            self.n_frames = min([len(self.frame_steps)] + [self._value(n).shape[0] for n in self.frame_elements])
+
+    @contextlib.contextmanager
+    def _reading(self, what: str = ""):
+        """h5py's errors on a damaged file (a checksum mismatch, corrupt metadata, a truncated
+        chunk: OSError, RuntimeError, KeyError, ValueError) as DamagedFileError naming the file."""
+        try:
+            yield
+        except InputError:
+            raise
+        except (OSError, RuntimeError, KeyError, ValueError) as exc:
+            raise DamagedFileError(self.path, f"{what}: {_short(exc)}" if what else _short(exc)) from None
 
     # ---- basics -----------------------------------------------------------------------------------
     frame_elements = ("position", "velocity", "angular_velocity", "orientation", "box_edges", "box_offset")
@@ -579,8 +621,9 @@ class TrajectoryReader:
 
     @property
     def creator(self) -> tuple[str, str]:
-        c = self._file["h5md/creator"].attrs
-        return _text(c["name"]), _text(c["version"])
+        with self._reading("/h5md/creator"):
+            c = self._file["h5md/creator"].attrs
+            return _text(c["name"]), _text(c["version"])
 
     def _value(self, name):
         if name == "box_edges":
@@ -595,15 +638,13 @@ class TrajectoryReader:
         array): (N,3)/(N,4)/(3,) per frame, e.g. (T,N,3) for a slice."""
         if name not in self.frame_elements:
             raise InputError(f"unknown frame element '{name}' (one of {', '.join(self.frame_elements)})")
-        ds = self._value(name)
         idx = _normalize_index(frames, self.n_frames)
-        try:
+        with self._reading(f"cannot read {name}"):
+            ds = self._value(name)
             if isinstance(idx, np.ndarray):  # h5py needs increasing indices: read frame by frame
                 return np.stack([np.asarray(ds[int(i)], dtype=np.float64) for i in idx]) if idx.size else \
                     np.zeros((0,) + ds.shape[1:])
             return np.asarray(ds[idx], dtype=np.float64)
-        except (OSError, RuntimeError) as exc:
-            raise InputError(f"{self.path}: cannot read {name} ({_short(exc)})") from None
 
     def frame(self, i: int) -> Frame:
         """Frame ``i`` (negative counts from the end)."""
@@ -623,23 +664,22 @@ class TrajectoryReader:
     # ---- observables ------------------------------------------------------------------------------
     @property
     def observable_names(self) -> list[str]:
-        obs = self._file.get("observables")
-        if obs is None:
-            return []
-        return [k for k in obs if isinstance(obs[k], _h5py().Group) and "value" in obs[k]]
+        with self._reading("/observables"):
+            obs = self._file.get("observables")
+            if obs is None:
+                return []
+            return [k for k in obs if isinstance(obs[k], _h5py().Group) and "value" in obs[k]]
 
     def observable(self, name: str) -> Series:
         """One time-dependent observable as a :class:`Series`."""
-        try:
+        if name not in self.observable_names:
+            raise InputError(f"{self.path} has no observable '{name}'")
+        with self._reading(f"cannot read observable {name}"):
             g = self._file["observables"][name]
             v = g["value"]
             n = min(v.shape[0], g["step"].shape[0], g["time"].shape[0])
             return Series(step=np.asarray(g["step"][:n], dtype=np.int64), time=np.asarray(g["time"][:n]),
                           value=np.asarray(v[:n], dtype=np.float64), unit=_unit(v))
-        except KeyError:
-            raise InputError(f"{self.path} has no observable '{name}'") from None
-        except (OSError, RuntimeError) as exc:
-            raise InputError(f"{self.path}: cannot read observable {name} ({_short(exc)})") from None
 
     def observables(self) -> dict:
         """All scalar observables: dict name -> (T,) values, plus ``step`` and ``time`` (T,)."""
@@ -659,10 +699,11 @@ class TrajectoryReader:
     # ---- msd --------------------------------------------------------------------------------------
     def msd(self) -> MSDResults | None:
         """The on-the-fly (r)MSD results, or None if the run recorded none."""
-        g = self._file.get("observables/msd")
+        with self._reading("/observables/msd"):
+            g = self._file.get("observables/msd")
         if g is None:
             return None
-        try:
+        with self._reading("cannot read the msd results"):
             pp = g["per_particle"]
             return MSDResults(
                 waiting_times=g["waiting_times"][...], lags=g["lags"][...], lag_steps=g["lag_steps"][...],
@@ -671,16 +712,20 @@ class TrajectoryReader:
                 per_particle_lags=pp["lags"][...], per_particle={q: pp[q][...] for q in MSD_QUANTITIES if q in pp},
                 body_point_radius=float(g.attrs.get("body_point_radius", 0.0)),
             )
-        except (KeyError, OSError, RuntimeError) as exc:
-            raise InputError(f"{self.path}: cannot read the msd results ({_short(exc)})") from None
 
     # ---- config -----------------------------------------------------------------------------------
     @property
     def config_toml(self) -> str:
-        try:
-            return _text(self._file["parameters"].attrs["config_toml"])
-        except KeyError:
-            raise InputError(f"{self.path} has no /parameters config_toml") from None
+        """The resolved config's TOML text; checked against ``config_toml_sha256`` where the file has it."""
+        with self._reading("/parameters"):
+            attrs = self._file["parameters"].attrs if "parameters" in self._file else {}
+            if "config_toml" not in attrs:
+                raise InputError(f"{self.path} has no /parameters config_toml")
+            text = _text(attrs["config_toml"])
+            digest = attrs.get("config_toml_sha256")
+        if digest is not None and _text(digest) != _sha256(text):
+            raise DamagedFileError(self.path, "/parameters config_toml does not match its checksum")
+        return text
 
     def config(self):
         """The resolved :class:`~taichigran.config.Config` the run used."""
@@ -694,6 +739,39 @@ class TrajectoryReader:
             return from_dict(tomllib.loads(self.config_toml))
         except tomllib.TOMLDecodeError as exc:
             raise InputError(f"{self.path}: stored config is not valid TOML ({exc})") from None
+
+    # ---- integrity --------------------------------------------------------------------------------
+    def verify(self, frames: int | None = None, observables: int | None = None) -> None:
+        """Read every value in the file once, so that HDF5 checks every checksum; DamagedFileError
+        at the first damaged one. ``frames``, ``observables``: check only the first so many rows of
+        the frame and observable time series (what a resume keeps)."""
+        h5py = _h5py()
+
+        def check(name, obj):
+            if not isinstance(obj, h5py.Dataset) or obj.size == 0:
+                return
+            if obj.ndim == 0:
+                obj[()]
+                return
+            rows = obj.shape[0]
+            if obj.maxshape[0] is None:  # a time series: the frame or the observable clock
+                limit = frames if name.startswith("particles/") else observables
+                rows = rows if limit is None else min(rows, limit)
+            row_bytes = max(1, obj.dtype.itemsize * obj.size // obj.shape[0])
+            block = max(1, (1 << 24) // row_bytes)
+            if obj.chunks:
+                block = max(obj.chunks[0], block // obj.chunks[0] * obj.chunks[0])
+            for start in range(0, rows, block):
+                obj[start:min(rows, start + block)]
+
+        with self._reading("verify"):
+            self._file.visititems(check)
+        try:
+            self.config_toml
+        except DamagedFileError:
+            raise
+        except InputError:  # no stored config: nothing to check
+            pass
 
     # ---- helpers for analysis / initial.from ------------------------------------------------------
     def packing_fractions_centers(self) -> np.ndarray:
@@ -752,11 +830,12 @@ def _unit(ds):
 
 
 def file_is_readable(path) -> bool:
-    """True when ``path`` opens as an HDF5 file (a cheap integrity check)."""
+    """True when ``path`` opens as an HDF5 file (a cheap check of its superblock, not of its content:
+    see :meth:`TrajectoryReader.verify`)."""
     try:
         with open_readonly(path):
             return True
-    except OSError:
+    except (OSError, RuntimeError, ValueError):
         return False
 
 

@@ -56,8 +56,7 @@ class Plan:
     notes: list = field(default_factory=list)
 
     @classmethod
-    @classmethod
-    def from_config(cfg_cls, cfg: Config) -> "Plan":
+    def from_config(cls, cfg: Config) -> "Plan":
         """Build and check the schedule; InputError names a nonsensical combination."""
         dt = cfg.run.dt
         o = cfg.output
@@ -88,7 +87,7 @@ class Plan:
             pp.append(s)
         n = cfg.particles.count
         chunk = int(min(100_000, max(100, round(CHUNK_PARTICLE_STEPS / n))))
-        return cfg_cls(
+        return cls(
             cfg=cfg, dt=dt, shake_steps=shake_steps, frame_every=frame_every, observable_every=observable_every,
             waiting_steps=sorted(set(waiting)), per_particle_lag_steps=pp, chunk_steps=chunk,
             settle_estimate=0.0 if cfg.initial.source else settle_estimate(cfg), notes=notes,

@@ -34,7 +34,7 @@ import numpy as np
 
 from .. import __version__
 from ..config import Config, from_dict
-from ..errors import InputError, SimulationError
+from ..errors import ExitCode, InputError, SimulationError
 from .plan import Plan, record_throughput
 from .progress import Progress, RunLog
 
@@ -42,11 +42,6 @@ try:
     import tomllib
 except ModuleNotFoundError:  # Python 3.10
     import tomli as tomllib
-
-EXIT_OK = 0
-EXIT_INPUT = 2
-EXIT_SIMULATION = 3
-EXIT_INTERRUPTED = 130
 
 #: the files a run writes in its directory (``--overwrite`` removes exactly these)
 RUN_FILES = ("config.toml", "log.txt", "trajectory.h5", "trajectory.h5.rebuild", "checkpoint.h5", "checkpoint.h5.tmp")
@@ -65,7 +60,7 @@ class RunResult:
 
     @property
     def exit_code(self) -> int:
-        return EXIT_INTERRUPTED if self.status == "interrupted" else EXIT_OK
+        return ExitCode.INTERRUPTED if self.status == "interrupted" else ExitCode.OK
 
 
 # ---- the run directory ------------------------------------------------------------------------------

@@ -1,21 +1,17 @@
 """``analyze``: figures, summary.json, the CLI and its exit codes, on synthetic run directories."""
 
-import argparse
 import json
 import os
 
 import pytest
 
-from taichigran.analysis.report import FIGURE_FILES, analyze, main, register
+from taichigran.analysis.report import FIGURE_FILES, analyze
+from taichigran.cli import main as cli_main
 
 GROUP_KEYS = {"label", "runs", "n_runs", "parameters", "final_phi", "msd_at_lag", "exponent",
               "plateau_msd", "regimes", "msd_rmsd_ratio", "dws", "msd_source"}
 
 
-def _parser():
-    p = argparse.ArgumentParser(prog="taichigran")
-    register(p.add_subparsers(dest="command"))
-    return p
 
 
 def test_ensemble_and_frictional_runs_write_every_figure_and_the_summary(make_run, tmp_path):
@@ -81,14 +77,12 @@ def test_frames_only_run_computes_the_msd_from_frames(make_run):
 
 def test_cli_writes_and_bad_input_exits_2_with_one_line(make_run, tmp_path, capsys):
     run = make_run("cli")
-    args = _parser().parse_args(["analyze", run, "--out", str(tmp_path / "o"), "--figures", "phi"])
-    assert args.func(args) == 0
+    assert cli_main(["analyze", run, "--out", str(tmp_path / "o"), "--figures", "phi"]) == 0
     assert (tmp_path / "o" / "summary.json").exists()
     capsys.readouterr()
 
     def exit_code(argv):
-        a = _parser().parse_args(argv)
-        code = main(a)
+        code = cli_main(argv)
         err = capsys.readouterr().err
         return code, err
 

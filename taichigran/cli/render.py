@@ -1,29 +1,21 @@
-"""The ``taichigran render`` and ``taichigran sandbox`` subcommands.
-
-``register(subparsers)`` adds both to the main CLI's argparse subparsers; ``main(args)`` runs the
-parsed arguments and returns the exit code (2 with one line on stderr for bad input). Also
-runnable alone: ``python -m taichigran.render.cli render RUN_DIR ...``.
-"""
+"""``taichigran render RUN_DIR``: frames of a run as PNG images or a video (works without a display)."""
 
 from __future__ import annotations
 
-import argparse
 import os
-import sys
 
-from ..errors import InputError
+from ..errors import ExitCode, InputError
 
-RENDER_HELP = "render frames of a run as PNG images or a video (works without a display)"
-SANDBOX_HELP = "interactive GGUI window running a preset live (needs a display)"
+NAME = "render"
+HELP = "render frames of a run as PNG images or a video (works without a display)"
+DESCRIPTION = HELP
 
 
-def register(subparsers) -> None:
-    """Add the ``render`` and ``sandbox`` subcommands to an argparse subparsers object."""
+def add_arguments(p) -> None:
     from ..config import ARCHS
-    from .camera import VIEWS
-    from .colors import COLOR_MODES
+    from ..render.camera import VIEWS
+    from ..render.colors import COLOR_MODES
 
-    p = subparsers.add_parser("render", help=RENDER_HELP, description=RENDER_HELP)
     p.add_argument("run_dir", metavar="RUN_DIR", help="run directory (or its trajectory.h5)")
     p.add_argument("--frame", default=None,
                    help="frame index (negative from the end), first, last, all, or START:STOP[:STEP] "
@@ -46,30 +38,6 @@ def register(subparsers) -> None:
     p.add_argument("--arch", default="cpu", choices=list(ARCHS), help="Taichi arch for rendering (default cpu)")
     p.add_argument("--no-overlay", action="store_true", help="no colour bar and no time/phi label")
     p.add_argument("--quiet", action="store_true", help="no progress bar")
-    p.set_defaults(func=main, render_command="render")
-
-    s = subparsers.add_parser("sandbox", help=SANDBOX_HELP, description=SANDBOX_HELP)
-    s.add_argument("preset", metavar="PRESET", help="preset TOML file (e.g. presets/quick.toml)")
-    s.add_argument("--set", action="append", default=[], metavar="KEY=VALUE",
-                   help="override a config key, e.g. --set particles.count=2000 (repeatable)")
-    s.add_argument("--size", default="1280x800", help="window size WIDTHxHEIGHT (default 1280x800)")
-    s.add_argument("--screenshots", default=".", help="folder for screenshots (key P; default: current folder)")
-    s.add_argument("--steps-per-frame", type=int, default=0, help="time steps between redraws (0 = adapt: step as long as a redraw takes)")
-    s.add_argument("--frames", type=int, default=0, help="quit after this many frames (0 = run until closed)")
-    s.set_defaults(func=main, render_command="sandbox")
-
-
-def main(args) -> int:
-    """Run a parsed ``render`` or ``sandbox`` command; the exit code (2: bad input, one line)."""
-    try:
-        if getattr(args, "render_command", "render") == "sandbox":
-            from .sandbox import run_sandbox
-
-            return run_sandbox(args)
-        return render_command(args)
-    except InputError as exc:
-        print(f"taichigran {getattr(args, 'render_command', 'render')}: error: {exc}", file=sys.stderr)
-        return 2
 
 
 def _parse_range(text):
@@ -108,17 +76,17 @@ def _sample(indices: list[int], k: int = 8) -> list[int]:
     return sorted(picks)
 
 
-def render_command(args) -> int:
-    """``taichigran render``: write PNG(s) and/or a video of the selected frames."""
+def run(args) -> int:
+    """Write PNG(s) and/or a video of the selected frames."""
     from rich.console import Console
 
-    from .backends import get_renderer
-    from .compose import FrameRenderer, parse_size
-    from .frames import Trajectory
-    from .scene import parse_cuts
-    from .video import check_video_path, write_video
-
-    from .camera import parse_view
+    from ..io.run_files import check_run_directory
+    from ..render.backends import get_renderer
+    from ..render.camera import parse_view
+    from ..render.compose import FrameRenderer, parse_size
+    from ..render.frames import Trajectory
+    from ..render.scene import parse_cuts
+    from ..render.video import check_video_path, write_video
 
     console = Console(stderr=True, soft_wrap=True, highlight=False)
     size = parse_size(args.size)
@@ -131,6 +99,7 @@ def render_command(args) -> int:
             raise InputError(f"--fps must be positive, got {args.fps:g}")
         if not args.video.lower().endswith(".gif") and (size[0] % 2 or size[1] % 2):
             raise InputError(f"--size {args.size}: video frames need an even width and height")
+    check_run_directory(args.run_dir)
     with Trajectory(args.run_dir) as traj:
         indices = traj.frame_indices(args.frame if args.frame is not None else ("all" if args.video else "last"))
         if not indices:
@@ -138,11 +107,11 @@ def render_command(args) -> int:
         pngs = _png_paths(args.out, args.run_dir, indices) if (args.out or not args.video) else []
         renderer = get_renderer(args.backend, arch=args.arch)
         try:
-            note = f" (GGUI unavailable: {renderer.fallback_reason})" if renderer.fallback_reason else ""
-            console.print(f"rendering {len(indices)} frame(s) with the {renderer.name} back-end: {renderer.description}{note}")
             fr = FrameRenderer(renderer, size=size, color=args.color, cuts=cuts, view=args.camera,
                                color_range=color_range, cmap=args.cmap, overlay=not args.no_overlay, fov=args.fov)
             fr.prepare([traj[i] for i in _sample(indices)], reference=traj[0])
+            note = f" (GGUI unavailable: {renderer.fallback_reason})" if renderer.fallback_reason else ""
+            console.print(f"rendering {len(indices)} frame(s) with the {renderer.name} back-end: {renderer.description}{note}")
 
             def images():
                 for k, i in enumerate(indices):
@@ -161,7 +130,7 @@ def render_command(args) -> int:
                 console.print(f"wrote {pngs[0]}" if len(pngs) == 1 else f"wrote {len(pngs)} images {pngs[0]} .. {pngs[-1]}")
         finally:
             renderer.close()
-    return 0
+    return ExitCode.OK
 
 
 def _write_png(path: str, image) -> None:
@@ -172,19 +141,8 @@ def _write_png(path: str, image) -> None:
 
 
 def _consume(images, total: int, progress: bool) -> None:
-    from .video import _progress
+    from ..render.video import _progress
 
     with _progress(progress, total, "rendering") as advance:
         for _ in images:
             advance()
-
-
-def build_parser() -> argparse.ArgumentParser:
-    """A parser with just the render and sandbox subcommands (for ``python -m``)."""
-    parser = argparse.ArgumentParser(prog="taichigran")
-    register(parser.add_subparsers(dest="command", required=True))
-    return parser
-
-
-if __name__ == "__main__":  # pragma: no cover
-    sys.exit(main(build_parser().parse_args()))

@@ -1,0 +1,117 @@
+"""``taichigran bench``: the options, tables and JSON of :mod:`taichigran.bench` (which measures)."""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import platform
+
+from ..errors import ExitCode, InputError
+
+NAME = "bench"
+HELP = "engine throughput on a settled, shaken box (optionally against LAMMPS)"
+
+
+def add_arguments(p) -> None:
+    from .. import bench
+
+    p.description = bench.__doc__
+    p.formatter_class = argparse.RawDescriptionHelpFormatter
+    p.add_argument("--n", type=int, default=bench.PAPER_N, help="particles (default 20000)")
+    p.add_argument("--steps", type=int, default=2000, help="timed steps per case (default 2000)")
+    p.add_argument("--warmup", type=int, default=200, help="untimed steps after compilation (default 200)")
+    p.add_argument("--rounds", type=int, default=3,
+                   help="split the timed steps into this many rounds, alternating with LAMMPS' (default 3)")
+    p.add_argument("--arch", default="cpu", help="Taichi backend: cpu, gpu, cuda, vulkan (default cpu)")
+    p.add_argument("--threads", type=int, default=0, help="CPU threads (0 = all cores)")
+    p.add_argument("--xmu", default="0,0.1", help="comma-separated friction coefficients (default 0,0.1)")
+    p.add_argument("--vs-lammps", action="store_true", help="run LAMMPS on the same state and print the ratio")
+    p.add_argument("--lammps-skin", type=float, default=0.1,
+                   help="LAMMPS' Verlet skin in particle diameters (default 0.1)")
+    p.add_argument("--scaling", default="", help="comma-separated N for a scaling table, e.g. 2000,20000,80000,180000")
+    p.add_argument("--json", default="", help="also write the results to this JSON file")
+
+
+def _parse_list(text, cast, name):
+    try:
+        return [cast(v) for v in text.split(",") if v.strip()]
+    except ValueError:
+        raise InputError(f"--{name} expects comma-separated numbers, got {text!r}") from None
+
+
+def run(args) -> int:
+    import numpy as np
+    from rich.console import Console
+    from rich.table import Table
+
+    from .. import bench
+
+    console = Console(width=max(120, Console().width))
+    xmus = _parse_list(args.xmu, float, "xmu")
+    scaling = _parse_list(args.scaling, int, "scaling")
+    if args.n < 2 or args.steps < 1 or any(n < 2 for n in scaling):
+        raise InputError("bench needs --n >= 2 and --steps >= 1")
+    if not 1 <= args.rounds <= args.steps:
+        raise InputError(f"--rounds must be between 1 and --steps ({args.steps}), got {args.rounds}")
+    if not args.lammps_skin > 0:
+        raise InputError(f"--lammps-skin must be > 0 (particle diameters), got {args.lammps_skin:g}")
+    if args.vs_lammps:
+        from ..io import lammps
+
+        if not lammps.lammps_available():
+            raise InputError(f"--vs-lammps needs LAMMPS' Python module: {lammps.INSTALL_HINT}")
+    threads = args.threads or os.cpu_count()
+    log = lambda msg: console.print(msg, style="dim")  # noqa: E731
+    packing = bench.packing_for(args.n, min(args.n, bench.PAPER_N), args.arch, args.threads, log)
+    rows = bench.run_cases(packing, xmus, args.steps, args.warmup, args.rounds, args.arch, args.threads,
+                           lammps_threads=threads, lammps_skin=args.lammps_skin if args.vs_lammps else None)
+
+    table = Table(title=f"taichigran bench: {platform.node()} · {os.cpu_count()} cores · {threads} threads · arch {args.arch}")
+    for col in ("engine", "N", "xmu", "skin/d", "ms/step", "particle-steps/s", "sim s / wall h", "compile+setup s"):
+        table.add_column(col, justify="right")
+    if args.vs_lammps:
+        table.add_column("speed-up", justify="right")
+    for row in rows:
+        d = row["cfg"].particles.diameter
+        cells = [f"taichigran ({row['schedule']})", str(row["n"]), f"{row['xmu']:g}", f"{row['skin'] / d:.2g}",
+                 f"{row['ms_per_step']:.3f}",
+                 f"{row['particle_steps_per_s']:.3g}", f"{row['simulated_s_per_hour']:.3g}",
+                 f"{row['compile_and_setup_s']:.1f}"]
+        if args.vs_lammps:
+            cells.append(f"{row['ratio']:.2f}x")
+        table.add_row(*cells)
+        if args.vs_lammps:
+            lam = row["lammps"]
+            table.add_row(lam["engine"], str(lam["n"]), f"{lam['xmu']:g}", f"{lam['skin'] / d:.2g}", f"{lam['ms_per_step']:.3f}",
+                          f"{lam['particle_steps_per_s']:.3g}", f"{lam['simulated_s_per_hour']:.3g}", "", "")
+    console.print(table)
+    if args.vs_lammps and args.rounds > 1:
+        for row in rows:
+            console.print(f"xmu = {row['xmu']:g}: speed-up per round " +
+                          ", ".join(f"{q:.2f}x" for q in row["round_ratios"]) +
+                          f" (median {float(np.median(row['round_ratios'])):.2f}x)")
+    console.print(f"fields: {rows[0]['bytes_per_particle']:.0f} bytes/particle; "
+                  f"process peak RSS {bench.peak_rss_bytes() / 1e6:.0f} MB; "
+                  f"contacts/particle {rows[0]['contacts_per_particle']:.2f}")
+
+    scale_rows = bench.run_scaling(scaling, args.steps, args.warmup, args.arch, args.threads, log) if scaling else []
+    if scale_rows:
+        st = Table(title="scaling (xmu = 0; N > 20000: the 20000-sphere packing tiled k x k in x, y)")
+        for col in ("N", "schedule", "ms/step", "ns / particle-step", "particle-steps/s", "field bytes/particle",
+                    "peak RSS MB"):
+            st.add_column(col, justify="right")
+        for res in scale_rows:
+            st.add_row(str(res["n"]), res["schedule"], f"{res['ms_per_step']:.3f}", f"{1e9 / res['particle_steps_per_s']:.1f}",
+                       f"{res['particle_steps_per_s']:.3g}", f"{res['bytes_per_particle']:.0f}",
+                       f"{res['peak_rss_bytes'] / 1e6:.0f}")
+        console.print(st)
+        if len(scale_rows) > 1 and scale_rows[-1]["n"] > scale_rows[0]["n"]:
+            a, b = scale_rows[-2], scale_rows[-1]
+            marginal = (b["peak_rss_bytes"] - a["peak_rss_bytes"]) / b["n"]
+            console.print(f"peak memory per particle: the process peak grew by {marginal:.0f} bytes per particle "
+                          f"during the N = {b['n']} case (its fields, packing and copies are all new)")
+    if args.json:
+        with open(args.json, "w") as fh:
+            json.dump(bench.to_json(rows, scale_rows, threads), fh, indent=1)
+    return ExitCode.OK

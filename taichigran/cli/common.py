@@ -1,0 +1,52 @@
+"""Helpers shared by the command modules."""
+
+from __future__ import annotations
+
+import os
+
+
+def one_line(exc) -> str:
+    """An exception's message on one line."""
+    return " ".join(str(exc).split())
+
+
+def add_set_option(parser, **kw) -> None:
+    parser.add_argument("--set", action="append", metavar="KEY=VALUE", **kw)
+
+
+def load_preset_with_overrides(preset: str, sets):
+    """The Config of ``preset`` (a file or a bundled name) with the ``--set KEY=VALUE`` overrides.
+    A preset that is the ``config.toml`` of a run directory is first checked against the copy in
+    the run's ``trajectory.h5`` (a damaged file: InputError naming it)."""
+    from ..config import load_preset, parse_override
+    from ..io.run_files import check_config_file
+
+    overrides = dict(parse_override(text) for text in sets or ())
+    if os.path.isfile(preset):
+        check_config_file(preset)
+    return load_preset(preset, overrides=overrides)
+
+
+def quiet_taichi(quiet: bool) -> None:
+    """Taichi prints a version banner on import; --quiet turns it off (its one "Starting on arch"
+    line at initialization cannot be switched off without hiding stdout from it)."""
+    if quiet:
+        os.environ.setdefault("ENABLE_TAICHI_HEADER_PRINT", "False")
+
+
+def format_seconds(s: float) -> str:
+    if s < 90:
+        return f"{s:.0f} s"
+    if s < 5400:
+        return f"{s / 60:.0f} min"
+    if s < 172800:
+        return f"{s / 3600:.1f} h"
+    return f"{s / 86400:.1f} d"
+
+
+def format_bytes(b: float) -> str:
+    for unit in ("B", "kB", "MB", "GB", "TB"):
+        if b < 1000 or unit == "TB":
+            return f"{b:.0f} {unit}" if unit == "B" else f"{b:.1f} {unit}"
+        b /= 1000.0
+    return ""

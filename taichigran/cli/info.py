@@ -1,0 +1,53 @@
+"""``taichigran info PRESET``: the resolved config, stability limit, steps, memory and cost."""
+
+from __future__ import annotations
+
+from ..errors import ExitCode
+from .common import add_set_option, format_bytes, format_seconds, load_preset_with_overrides
+
+NAME = "info"
+HELP = "resolved config, stability limit, steps, memory and cost of a preset"
+
+
+def add_arguments(p) -> None:
+    p.add_argument("preset", metavar="PRESET")
+    add_set_option(p)
+
+
+def run(args) -> int:
+    """Exit 2 (after printing everything) when the time step is unstable."""
+    from ..engine import stability
+    from ..run.plan import Plan
+
+    cfg = load_preset_with_overrides(args.preset, args.set)
+    plan = Plan.from_config(cfg)
+    limit, spring = stability.stability_limit(cfg)
+    wall = plan.wall_time_estimate()
+    mem = plan.memory_bytes()
+    print(cfg.to_toml())
+    steps = (f"settle ~{plan.settle_steps_estimate:,} (~{plan.settle_estimate:.3g} s, at most "
+             f"{cfg.settle.max_time:g} s) + shake {plan.shake_steps:,} ({cfg.shaking.duration:g} s)"
+             if not cfg.initial.source else
+             f"shake {plan.shake_steps:,} ({cfg.shaking.duration:g} s), starting from {cfg.initial.source}"
+             + (f" at phi >= {cfg.initial.at_packing_fraction:g}" if cfg.initial.at_packing_fraction else ""))
+    lines = [
+        ("description", cfg.output.description or "-"),
+        ("particles", f"{cfg.particles.count:,}, d = {cfg.particles.diameter:g} m, box {cfg.box.size} m"),
+        ("time step", f"dt = {cfg.run.dt:g} s; stability limit {limit:.3g} s ({spring} spring); "
+                      f"dt / limit = {cfg.run.dt / limit:.2f}" + ("  UNSTABLE" if cfg.run.dt >= limit else "")),
+        ("contact time", f"pair {stability.contact_time(cfg):.3g} s = {stability.contact_time(cfg) / cfg.run.dt:.0f} steps"),
+        ("shaking", f"A = {cfg.shaking.amplitude:g} m, f = {cfg.shaking.frequency:g} Hz, Gamma = {cfg.gamma:.3g}, "
+                    f"xmu = {cfg.contact.xmu:g} (wall {cfg.wall.xmu:g})"),
+        ("steps", steps),
+        ("output", f"{plan.n_frames} frames (every {plan.frame_every:,} steps), {plan.n_observables:,} observable rows, "
+                   f"(r)MSD at {len(plan.waiting_steps)} waiting times x {plan.n_lags} lags"),
+        ("memory", f"~{format_bytes(mem['total'])} (engine {format_bytes(mem['engine'])}, (r)MSD {format_bytes(mem['msd'])})"),
+        ("disk", f"trajectory.h5 ~{format_bytes(plan.disk_bytes())} (before compression)"),
+        ("cost", f"~{format_seconds(wall['total'])} wall ({wall['seconds_per_step'] * 1e3:.3g} ms per step, "
+                 f"{wall['source']}; arch {cfg.run.arch}, threads {cfg.run.threads or 'all'})"),
+    ]
+    lines += [("note", note) for note in plan.notes]
+    width = max(len(k) for k, _ in lines)
+    for k, v in lines:
+        print(f"# {k:<{width}}  {v}")
+    return ExitCode.INPUT if cfg.run.dt >= limit else ExitCode.OK
