@@ -52,41 +52,44 @@ class Checkpoint:
 
 
 # ---- typed tree <-> HDF5 ---------------------------------------------------------------------------
-def _write_value(group, key, value):
-    import h5py
+def _tag(obj, kind: str) -> None:
+    """The Python type of a stored value, as fixed-length text (see the str case of _write_value)."""
+    obj.attrs["py"] = np.bytes_(kind.encode())
 
+
+def _write_value(group, key, value):
     if isinstance(value, dict):
         sub = group.create_group(key)
-        sub.attrs["py"] = "dict"
+        _tag(sub, "dict")
         for k, v in value.items():
             _write_value(sub, _escape(k), v)
         return
     if value is None:
         d = group.create_dataset(key, data=np.zeros(0, np.int8))
-        d.attrs["py"] = "none"
+        _tag(d, "none")
     elif isinstance(value, np.ndarray):
         if value.dtype == object:
             raise TypeError(f"checkpoint entry {key!r}: object arrays cannot be stored")
         d = group.create_dataset(key, data=value)
-        d.attrs["py"] = "ndarray"
+        _tag(d, "ndarray")
     elif isinstance(value, np.generic):  # before float/int: np.float64 is a float
         d = group.create_dataset(key, data=value)
-        d.attrs["py"] = "npscalar"
+        _tag(d, "npscalar")
     elif isinstance(value, bool):
         d = group.create_dataset(key, data=np.bool_(value))
-        d.attrs["py"] = "bool"
+        _tag(d, "bool")
     elif isinstance(value, int):
         d = group.create_dataset(key, data=np.int64(value))
-        d.attrs["py"] = "int"
+        _tag(d, "int")
     elif isinstance(value, float):
         d = group.create_dataset(key, data=np.float64(value))
-        d.attrs["py"] = "float"
-    elif isinstance(value, str):
-        d = group.create_dataset(key, data=value, dtype=h5py.string_dtype("utf-8"))
-        d.attrs["py"] = "str"
+        _tag(d, "float")
+    elif isinstance(value, str):  # UTF-8 bytes, not a variable-length string (HDF5's unchecked global heap)
+        d = group.create_dataset(key, data=np.frombuffer(value.encode("utf-8"), dtype=np.uint8))
+        _tag(d, "str")
     elif isinstance(value, (list, tuple)):
         sub = group.create_group(key)
-        sub.attrs["py"] = "list" if isinstance(value, list) else "tuple"
+        _tag(sub, "list" if isinstance(value, list) else "tuple")
         for i, v in enumerate(value):
             _write_value(sub, str(i), v)
     else:
@@ -114,6 +117,8 @@ def _read_value(obj):
         return float(obj[()])
     if kind == "str":
         v = obj[()]
+        if isinstance(v, np.ndarray):
+            return v.tobytes().decode("utf-8")
         return v.decode("utf-8") if isinstance(v, bytes) else str(v)
     if kind == "npscalar":
         return obj[()]
@@ -196,12 +201,12 @@ def save_checkpoint(path, ck: Checkpoint) -> None:
         with h5py.File(tmp, "w", libver=_LIBVER) as f:
             f.attrs["format_version"] = FORMAT_VERSION
             f.attrs["content_sha256"] = np.bytes_(content_digest(ck))  # fixed length: in the checksummed header
-            f.attrs.create("config_toml", ck.config_toml, dtype=h5py.string_dtype("utf-8"))
+            f.attrs["config_toml"] = np.bytes_(ck.config_toml.encode("utf-8"))  # fixed length, see _write_value
             for name, tree in (("engine", ck.engine), ("state", ck.state), ("run", ck.run), ("writers", ck.writers)):
                 _write_value(f, name, dict(tree))
             if ck.msd is not None:
                 g = f.create_group("msd")
-                g.attrs["py"] = "dict"
+                _tag(g, "dict")
                 for k, v in _nest(ck.msd).items():
                     _write_value(g, k, v)
         replace_durably(tmp, path)

@@ -17,11 +17,12 @@ shaking time [s]. Every value dataset with a physical dimension has a ``unit`` a
 the H5MD units module prescribes (space-separated factors, signed powers: ``"m s-1"``, ``"m+2"``).
 Datasets are chunked, gzip-compressed and extendable; the file is flushed after every write.
 
-Damage: every dataset is written with HDF5's Fletcher-32 checksum filter and ``/parameters`` holds
-``config_toml_sha256`` (the SHA-256 of ``config_toml``, whose variable-length text HDF5 does not
-checksum); the file format (HDF5 1.10) checksums all metadata. So a truncated file, a zeroed block
-or a flipped byte reads as an error (:class:`~taichigran.errors.DamagedFileError`), never as
-different values. Files written before the checksums were added still read, unchecked.
+Damage: every dataset is written compressed with HDF5's Fletcher-32 checksum filter, the file format (HDF5
+1.10) checksums all metadata, ``config_toml`` is a fixed-length string (in a checksummed object
+header) with its SHA-256 in ``config_toml_sha256``, and the reader reads no variable-length string
+(HDF5 keeps those in its global heap, which has no checksum). So a truncated file, a zeroed block or
+a flipped byte reads as an error (:class:`~taichigran.errors.DamagedFileError`), never as different
+values. Files written before the checksums were added still read, unchecked.
 
 Crash safety: the writer works in HDF5's single-writer/multiple-reader (SWMR) mode, whose ordered
 flushes leave the file valid whatever instant the process dies at, so that everything flushed
@@ -87,9 +88,10 @@ OBSERVABLE_UNITS = {
 #: the (r)MSD quantities of ``/observables/msd`` (all [m+2])
 MSD_QUANTITIES = ("translational", "translational_container", "rotational", "rotational_vector", "body_point")
 
-#: HDF5's Fletcher-32 checksum of every chunk: a damaged chunk fails to read instead of reading wrong
-_CHECKSUM = dict(fletcher32=True)
-_COMPRESSION = dict(compression="gzip", compression_opts=4, shuffle=True, **_CHECKSUM)
+#: every chunk compressed and checksummed (HDF5's Fletcher-32), so that a damaged chunk fails to read
+#: instead of reading wrong; compressed also where it saves little: a zeroed chunk (with its zeroed
+#: checksum) passes Fletcher-32, but is no valid deflate stream
+_COMPRESSION = dict(compression="gzip", compression_opts=4, shuffle=True, fletcher32=True)
 #: file format bounds: HDF5 1.10 is the oldest format with SWMR
 _LIBVER = ("v110", "latest")
 
@@ -124,7 +126,7 @@ def _checked_dataset(group, name, data):
     data = np.asarray(data)
     if data.size == 0 or data.ndim == 0:
         return group.create_dataset(name, data=data)
-    return group.create_dataset(name, data=data, chunks=True, **_CHECKSUM)
+    return group.create_dataset(name, data=data, chunks=True, **_COMPRESSION)
 
 
 def _sha256(text: str) -> str:
@@ -223,9 +225,11 @@ class TrajectoryWriter:
                 self._create_msd(obs, msd_layout)
 
             par = f.create_group("parameters")
-            toml = config.to_toml()
-            par.attrs.create("config_toml", toml, dtype=h5py.string_dtype("utf-8"))
-            par.attrs["config_toml_sha256"] = np.bytes_(_sha256(toml))  # fixed length: in the checksummed header
+            # fixed-length text: in the checksummed object header (HDF5 keeps variable-length
+            # strings in its global heap, which has no checksum; a damaged one can even hang a reader)
+            toml = config.to_toml().encode("utf-8")
+            par.attrs.create("config_toml", np.bytes_(toml), dtype=h5py.string_dtype("utf-8", max(1, len(toml))))
+            par.attrs["config_toml_sha256"] = np.bytes_(hashlib.sha256(toml).hexdigest())
             for section, table in config.to_dict().items():
                 s = par.create_group(section)
                 for key, value in table.items():
@@ -240,8 +244,8 @@ class TrajectoryWriter:
     # ---- construction helpers ---------------------------------------------------------------------
     @staticmethod
     def _new_step_time(group):
-        group.create_dataset("step", shape=(0,), maxshape=(None,), dtype=np.int64, chunks=(1024,), **_CHECKSUM)
-        t = group.create_dataset("time", shape=(0,), maxshape=(None,), dtype=np.float64, chunks=(1024,), **_CHECKSUM)
+        group.create_dataset("step", shape=(0,), maxshape=(None,), dtype=np.int64, chunks=(1024,), **_COMPRESSION)
+        t = group.create_dataset("time", shape=(0,), maxshape=(None,), dtype=np.float64, chunks=(1024,), **_COMPRESSION)
         _set_unit(t, "s")
 
     def _new_value(self, group, item_shape, unit, chunk_particles=False):
@@ -678,8 +682,11 @@ class TrajectoryReader:
             g = self._file["observables"][name]
             v = g["value"]
             n = min(v.shape[0], g["step"].shape[0], g["time"].shape[0])
+            # the units of taichigran's own observables are those of the format; reading the
+            # variable-length attribute would touch HDF5's unchecked global heap
+            unit = OBSERVABLE_UNITS[name] if name in OBSERVABLE_UNITS else _unit(v)
             return Series(step=np.asarray(g["step"][:n], dtype=np.int64), time=np.asarray(g["time"][:n]),
-                          value=np.asarray(v[:n], dtype=np.float64), unit=_unit(v))
+                          value=np.asarray(v[:n], dtype=np.float64), unit=unit)
 
     def observables(self) -> dict:
         """All scalar observables: dict name -> (T,) values, plus ``step`` and ``time`` (T,)."""
