@@ -281,3 +281,16 @@ def test_interrupt_or_kill_then_resume_matches_uninterrupted(tmp_path, capsys, s
             assert np.array_equal(a[f"particles/all/{name}/value"][...], b[f"particles/all/{name}/value"][...])
         assert np.array_equal(a["observables/msd/translational"][...], b["observables/msd/translational"][...],
                               equal_nan=True)
+
+
+def test_presets_when_every_preset_is_invalid(tmp_path, capsys, monkeypatch):
+    """Each invalid preset gets a row saying why; no footer about estimates (there are none)."""
+    import taichigran.config
+
+    (tmp_path / "broken.toml").write_text("[particles\n")
+    (tmp_path / "unstable.toml").write_text("[run]\ndt = 1.0\n")
+    monkeypatch.setattr(taichigran.config, "presets_dir", lambda: str(tmp_path))
+    code, out, err = run_cli(capsys, "presets")
+    assert code == 0, err
+    assert "broken" in out and "unstable" in out and out.count("(invalid:") == 2
+    assert "wall-time estimates" not in out
