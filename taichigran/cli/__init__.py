@@ -7,9 +7,10 @@ its top; what it needs to work (Taichi, matplotlib, the renderer, LAMMPS) it imp
 ``add_arguments`` is called. A command whose dependencies cannot be imported ends with one line
 (exit 2) and does not affect the others.
 
-Exit codes (:class:`taichigran.errors.ExitCode`): 0 done; 2 bad input or a missing, damaged or
-unreadable file (one line on stderr naming it, no traceback); 3 the simulation failed (blow-up;
-the last good checkpoint is kept); 130 interrupted (a checkpoint is written during shaking).
+Exit codes (:class:`taichigran.errors.ExitCode`): 0 done; 2 bad input (InputError) or a missing,
+damaged or unreadable file (DamagedFileError, OSError; one line on stderr naming it, no traceback);
+3 the simulation failed (blow-up; the last good checkpoint is kept); 130 interrupted (a checkpoint
+is written during shaking).
 """
 
 from __future__ import annotations
@@ -70,6 +71,10 @@ def main(argv=None) -> int:
         return int(args.handler(args) or 0)
     except InputError as exc:
         print(f"{prefix}: error: {one_line(exc)}", file=sys.stderr)
+        return ExitCode.INPUT
+    except OSError as exc:  # a file that cannot be read or written, outside the readers' own checks
+        where = f"{exc.filename}: " if exc.filename else ""
+        print(f"{prefix}: error: {where}{one_line(exc.strerror or exc)}", file=sys.stderr)
         return ExitCode.INPUT
     except ImportError as exc:
         print(f"{prefix}: error: the command is not available in this installation: {one_line(exc)}", file=sys.stderr)

@@ -294,3 +294,11 @@ def test_presets_when_every_preset_is_invalid(tmp_path, capsys, monkeypatch):
     assert code == 0, err
     assert "broken" in out and "unstable" in out and out.count("(invalid:") == 2
     assert "wall-time estimates" not in out
+
+
+def test_a_command_whose_dependencies_are_missing_says_so_in_one_line(tmp_path, capsys, monkeypatch):
+    monkeypatch.setitem(sys.modules, "taichigran.analysis.report", None)  # import raises ImportError
+    code, _, err = run_cli(capsys, "analyze", tmp_path)
+    assert code == 2 and len(err.strip().splitlines()) == 1 and "not available" in err
+    code, out, _ = run_cli(capsys, "presets")  # the other commands still work
+    assert code == 0 and "quick" in out
