@@ -11,25 +11,32 @@
   shaking step, whether the run is complete, wall time spent);
 - ``/msd``: the (r)MSD accumulator (:meth:`taichigran.run.msd.MSDAccumulator.state_dict`);
 - ``/writers``: how many frames and observable rows ``trajectory.h5`` held at this step;
-- attribute ``config_toml``: the resolved config.
+- attribute ``config_toml``: the resolved config;
+- attribute ``content_sha256``: the SHA-256 of all of the above, value for value (:func:`content_digest`),
+  in the checksummed metadata of an HDF5 1.10 file: a checkpoint damaged anywhere (a zeroed block,
+  a flipped byte) fails to load instead of loading different values.
 
 :func:`save_checkpoint` writes ``PATH.tmp``, fsyncs it and renames it over ``PATH``
 (``os.replace``): a crash at any moment leaves either the previous or the new checkpoint, never a
 partial one. :func:`load_checkpoint` raises :class:`~taichigran.errors.InputError` with one line for
-a missing, truncated or corrupt file.
+a missing file, :class:`~taichigran.errors.DamagedFileError` for a truncated or damaged one (a file
+without ``content_sha256``, from before it was added, loads unchecked).
 """
 
 from __future__ import annotations
 
+import hashlib
 import os
 from dataclasses import dataclass, field
 
 import numpy as np
 
-from ..errors import InputError
+from ..errors import DamagedFileError, InputError
 from .files import remove_if_present, replace_durably
 
 FORMAT_VERSION = 1
+#: HDF5 1.10 file format: checksummed superblock, object headers and indexes
+_LIBVER = ("v110", "latest")
 
 
 @dataclass
@@ -45,41 +52,44 @@ class Checkpoint:
 
 
 # ---- typed tree <-> HDF5 ---------------------------------------------------------------------------
-def _write_value(group, key, value):
-    import h5py
+def _tag(obj, kind: str) -> None:
+    """The Python type of a stored value, as fixed-length text (see the str case of _write_value)."""
+    obj.attrs["py"] = np.bytes_(kind.encode())
 
+
+def _write_value(group, key, value):
     if isinstance(value, dict):
         sub = group.create_group(key)
-        sub.attrs["py"] = "dict"
+        _tag(sub, "dict")
         for k, v in value.items():
             _write_value(sub, _escape(k), v)
         return
     if value is None:
         d = group.create_dataset(key, data=np.zeros(0, np.int8))
-        d.attrs["py"] = "none"
+        _tag(d, "none")
     elif isinstance(value, np.ndarray):
         if value.dtype == object:
             raise TypeError(f"checkpoint entry {key!r}: object arrays cannot be stored")
         d = group.create_dataset(key, data=value)
-        d.attrs["py"] = "ndarray"
+        _tag(d, "ndarray")
     elif isinstance(value, np.generic):  # before float/int: np.float64 is a float
         d = group.create_dataset(key, data=value)
-        d.attrs["py"] = "npscalar"
+        _tag(d, "npscalar")
     elif isinstance(value, bool):
         d = group.create_dataset(key, data=np.bool_(value))
-        d.attrs["py"] = "bool"
+        _tag(d, "bool")
     elif isinstance(value, int):
         d = group.create_dataset(key, data=np.int64(value))
-        d.attrs["py"] = "int"
+        _tag(d, "int")
     elif isinstance(value, float):
         d = group.create_dataset(key, data=np.float64(value))
-        d.attrs["py"] = "float"
-    elif isinstance(value, str):
-        d = group.create_dataset(key, data=value, dtype=h5py.string_dtype("utf-8"))
-        d.attrs["py"] = "str"
+        _tag(d, "float")
+    elif isinstance(value, str):  # UTF-8 bytes, not a variable-length string (HDF5's unchecked global heap)
+        d = group.create_dataset(key, data=np.frombuffer(value.encode("utf-8"), dtype=np.uint8))
+        _tag(d, "str")
     elif isinstance(value, (list, tuple)):
         sub = group.create_group(key)
-        sub.attrs["py"] = "list" if isinstance(value, list) else "tuple"
+        _tag(sub, "list" if isinstance(value, list) else "tuple")
         for i, v in enumerate(value):
             _write_value(sub, str(i), v)
     else:
@@ -107,6 +117,8 @@ def _read_value(obj):
         return float(obj[()])
     if kind == "str":
         v = obj[()]
+        if isinstance(v, np.ndarray):
+            return v.tobytes().decode("utf-8")
         return v.decode("utf-8") if isinstance(v, bytes) else str(v)
     if kind == "npscalar":
         return obj[()]
@@ -144,6 +156,40 @@ def _nest(flat: dict) -> dict:
     return out
 
 
+def content_digest(ck: Checkpoint) -> str:
+    """SHA-256 of a checkpoint's content: every key, type, dtype, shape and value, in sorted key
+    order (the order in which HDF5 lists a group), so that a checkpoint read back has the digest it
+    was written with."""
+    h = hashlib.sha256()
+
+    def feed(tag: str, payload: bytes = b""):
+        h.update(tag.encode() + b"\0" + len(payload).to_bytes(8, "little") + payload)
+
+    def walk(value):
+        if isinstance(value, dict):
+            feed("dict", str(len(value)).encode())
+            for k in sorted(value, key=str):
+                feed("key", str(k).encode())
+                walk(value[k])
+        elif isinstance(value, (list, tuple)):
+            feed(type(value).__name__, str(len(value)).encode())
+            for v in value:
+                walk(v)
+        elif value is None:
+            feed("none")
+        elif isinstance(value, (np.ndarray, np.generic)):
+            a = np.ascontiguousarray(value)
+            feed(f"array {a.dtype.str} {a.shape}", a.tobytes())
+        elif isinstance(value, (bool, int, float, str)):
+            feed(type(value).__name__, repr(value).encode())
+        else:
+            raise TypeError(f"checkpoint entry of unsupported type {type(value).__name__}")
+
+    walk({"format_version": FORMAT_VERSION, "config_toml": ck.config_toml, "engine": ck.engine, "state": ck.state,
+          "run": ck.run, "writers": ck.writers, "msd": ck.msd})
+    return h.hexdigest()
+
+
 # ---- public API ------------------------------------------------------------------------------------
 def save_checkpoint(path, ck: Checkpoint) -> None:
     """Write ``ck`` to ``path`` atomically (temporary file in the same folder, fsync, os.replace)."""
@@ -152,14 +198,15 @@ def save_checkpoint(path, ck: Checkpoint) -> None:
     path = os.fspath(path)
     tmp = path + ".tmp"
     try:
-        with h5py.File(tmp, "w") as f:
+        with h5py.File(tmp, "w", libver=_LIBVER) as f:
             f.attrs["format_version"] = FORMAT_VERSION
-            f.attrs.create("config_toml", ck.config_toml, dtype=h5py.string_dtype("utf-8"))
+            f.attrs["content_sha256"] = np.bytes_(content_digest(ck))  # fixed length: in the checksummed header
+            f.attrs["config_toml"] = np.bytes_(ck.config_toml.encode("utf-8"))  # fixed length, see _write_value
             for name, tree in (("engine", ck.engine), ("state", ck.state), ("run", ck.run), ("writers", ck.writers)):
                 _write_value(f, name, dict(tree))
             if ck.msd is not None:
                 g = f.create_group("msd")
-                g.attrs["py"] = "dict"
+                _tag(g, "dict")
                 for k, v in _nest(ck.msd).items():
                     _write_value(g, k, v)
         replace_durably(tmp, path)
@@ -189,9 +236,17 @@ def load_checkpoint(path) -> Checkpoint:
             run = _read_value(f["run"])
             writers = _read_value(f["writers"])
             msd = _flatten(_read_value(f["msd"])) if "msd" in f else None
+            digest = f.attrs.get("content_sha256")
     except InputError:
         raise
-    except (OSError, KeyError, RuntimeError, ValueError) as exc:
+    except (OSError, KeyError, RuntimeError, ValueError, TypeError, IndexError) as exc:
         msg = str(exc).strip().splitlines()[0] if str(exc).strip() else type(exc).__name__
-        raise InputError(f"{path} is not a readable checkpoint, corrupt or truncated ({msg})") from None
-    return Checkpoint(engine=engine, state=state, run=run, msd=msd, writers=writers, config_toml=config_toml)
+        raise DamagedFileError(path, f"not a readable checkpoint, corrupt or truncated: {msg}") from None
+    ck = Checkpoint(engine=engine, state=state, run=run, msd=msd, writers=writers, config_toml=config_toml)
+    if digest is not None and _text(digest) != content_digest(ck):
+        raise DamagedFileError(path, "its content does not match its checksum")
+    return ck
+
+
+def _text(value) -> str:
+    return value.decode("ascii", errors="replace") if isinstance(value, bytes) else str(value)

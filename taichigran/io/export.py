@@ -66,7 +66,8 @@ def export_trajectory(tr, indices, out: str, fmt: str) -> int:
         write(tmp, trajectory_frames(tr, frames))
         os.replace(tmp, out)
     except OSError as exc:
+        raise InputError(f"cannot write {out}: {exc.strerror or exc}") from None
+    finally:  # a failure (a damaged frame, a full disk) leaves no partial output
         if os.path.exists(tmp):
             os.remove(tmp)
-        raise InputError(f"cannot write {out}: {exc.strerror or exc}") from None
     return len(frames)

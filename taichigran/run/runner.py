@@ -34,14 +34,9 @@ import numpy as np
 
 from .. import __version__
 from ..config import Config, config_from_toml
-from ..errors import InputError, SimulationError
+from ..errors import ExitCode, InputError, SimulationError
 from .plan import Plan, record_throughput
 from .progress import Progress, RunLog
-
-EXIT_OK = 0
-EXIT_INPUT = 2
-EXIT_SIMULATION = 3
-EXIT_INTERRUPTED = 130
 
 #: the files a run writes in its directory (``--overwrite`` removes exactly these)
 RUN_FILES = ("config.toml", "log.txt", "trajectory.h5", "trajectory.h5.rebuild", "checkpoint.h5", "checkpoint.h5.tmp")
@@ -60,7 +55,7 @@ class RunResult:
 
     @property
     def exit_code(self) -> int:
-        return EXIT_INTERRUPTED if self.status == "interrupted" else EXIT_OK
+        return ExitCode.INTERRUPTED if self.status == "interrupted" else ExitCode.OK
 
 
 # ---- the run directory ------------------------------------------------------------------------------

@@ -12,7 +12,7 @@ into members, one run directory each, and runs them as separate processes on a D
 - :mod:`.execute`: submitting members, skipping complete ones, resuming, failure isolation;
 - :mod:`.progress`: the live view and ``--status``;
 - :mod:`.analysis`: the member run directories of a sweep and their ensembles, for ``analyze``;
-- :mod:`.command`: ``taichigran sweep``.
+- :mod:`taichigran.cli.sweep`: the ``taichigran sweep`` command.
 
 Nothing here imports Taichi: the members do, each in its own process.
 """

@@ -21,6 +21,7 @@ import time
 import uuid
 from dataclasses import dataclass, field
 
+from ..errors import ExitCode
 from . import layout
 
 #: how many times a member process killed by a signal is started again (it resumes)
@@ -40,7 +41,7 @@ def run_member_task(directory: str, name: str, source: dict | None = None) -> di
     """The Dask task of one member (runs on a worker): the member process, again after a kill."""
     if source is not None and source.get("state") != "done":
         message = f"its source member {source['name']} did not finish ({source.get('state')})"
-        layout.write_status(directory, replace=True, state="failed", exit_code=2, message=message)
+        layout.write_status(directory, replace=True, state="failed", exit_code=ExitCode.INPUT, message=message)
         return result_of(name, directory)
     log = os.path.join(directory, layout.MEMBER_LOG)
     cmd = [sys.executable, "-m", "taichigran.sweep.member", directory]
@@ -97,10 +98,10 @@ class SweepOutcome:
     @property
     def exit_code(self) -> int:
         if self.failed:
-            return 1
+            return ExitCode.FAILED
         if self.interrupted or self.count("interrupted") or len(self.results) != self.count("done"):
-            return 130
-        return 0
+            return ExitCode.INTERRUPTED
+        return ExitCode.OK
 
 
 def prepare(sweep) -> dict:

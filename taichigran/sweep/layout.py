@@ -28,7 +28,7 @@ try:
 except ModuleNotFoundError:  # Python 3.10
     import tomli as tomllib
 
-from ..errors import InputError
+from ..errors import ExitCode, InputError
 
 RECORD = "sweep.json"
 SWEEP_COPY = "sweep.toml"
@@ -181,7 +181,7 @@ def prepare_member(member, sweep_dir) -> str:
     if member.error is not None:
         with open(os.path.join(directory, MEMBER_LOG), "a", encoding="utf-8") as fh:
             fh.write(f"taichigran: error: {member.error}\n")
-        write_status(directory, replace=True, state="failed", exit_code=2, message=member.error)
+        write_status(directory, replace=True, state="failed", exit_code=ExitCode.INPUT, message=member.error)
         return "failed"
     state = member_state(directory)
     new_toml = member.config.to_toml()
@@ -194,7 +194,7 @@ def prepare_member(member, sweep_dir) -> str:
         if changed:
             message = (f"{directory} holds a finished run of other parameters than the sweep file now gives; "
                        "remove the directory to run it again")
-            write_status(directory, state="failed", exit_code=2, message=message)
+            write_status(directory, state="failed", exit_code=ExitCode.INPUT, message=message)
             return "failed"
         return state
     if changed and os.path.exists(os.path.join(directory, CHECKPOINT)):

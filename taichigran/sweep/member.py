@@ -17,10 +17,9 @@ import signal
 import sys
 import time
 
-from ..errors import InputError, SimulationError
+from ..errors import ExitCode, InputError, SimulationError
 from . import layout
 
-EXIT_OK, EXIT_INPUT, EXIT_SIMULATION, EXIT_INTERRUPTED = 0, 2, 3, 130
 #: seconds to wait for an earlier process of the same member to end
 LOCK_TIMEOUT = 600.0
 #: seconds between two progress writes to status.json
@@ -68,7 +67,7 @@ def run_member(directory: str) -> int:
     from ..run.runner import Run
 
     if layout.read_status(directory).get("state") == "done":
-        return EXIT_OK
+        return ExitCode.OK
     started = time.monotonic()
     try:
         if os.path.exists(os.path.join(directory, layout.CHECKPOINT)):
@@ -81,22 +80,22 @@ def run_member(directory: str) -> int:
         progress.duration = run.cfg.shaking.duration
         result = run.execute()
     except InputError as exc:
-        return _failed(directory, EXIT_INPUT, "error: " + _one_line(exc))
+        return _failed(directory, ExitCode.INPUT, "error: " + _one_line(exc))
     except SimulationError as exc:
-        return _failed(directory, EXIT_SIMULATION, "simulation failed " + _one_line(exc))
+        return _failed(directory, ExitCode.SIMULATION, "simulation failed " + _one_line(exc))
     except KeyboardInterrupt:
-        layout.write_status(directory, state="interrupted", exit_code=EXIT_INTERRUPTED, message="interrupted")
-        return EXIT_INTERRUPTED
+        layout.write_status(directory, state="interrupted", exit_code=ExitCode.INTERRUPTED, message="interrupted")
+        return ExitCode.INTERRUPTED
     wall = time.monotonic() - started
     if result.status == "interrupted":
-        layout.write_status(directory, state="interrupted", exit_code=EXIT_INTERRUPTED, message=result.message)
+        layout.write_status(directory, state="interrupted", exit_code=ExitCode.INTERRUPTED, message=result.message)
         print(f"taichigran: {result.message}", file=sys.stderr)
-        return EXIT_INTERRUPTED
+        return ExitCode.INTERRUPTED
     t = run.cfg.shaking.duration
-    layout.write_status(directory, state="done", exit_code=EXIT_OK, message=result.message, phase="shake", t=t,
+    layout.write_status(directory, state="done", exit_code=ExitCode.OK, message=result.message, phase="shake", t=t,
                         wall_time=wall)
     print(f"taichigran: {result.message} [{result.directory}]", file=sys.stderr)
-    return EXIT_OK
+    return ExitCode.OK
 
 
 def _failed(directory: str, code: int, message: str) -> int:
@@ -126,16 +125,16 @@ def main(argv=None) -> int:
     argv = sys.argv[1:] if argv is None else argv
     if len(argv) != 1:
         print("usage: python -m taichigran.sweep.member MEMBER_DIR", file=sys.stderr)
-        return EXIT_INPUT
+        return ExitCode.INPUT
     directory = os.path.abspath(argv[0])
     if not os.path.isfile(os.path.join(directory, layout.MEMBER_CONFIG)):
         print(f"taichigran: error: {directory} is not a sweep member (no {layout.MEMBER_CONFIG})", file=sys.stderr)
-        return EXIT_INPUT
+        return ExitCode.INPUT
     _die_with_parent()
     os.environ.setdefault("ENABLE_TAICHI_HEADER_PRINT", "False")
     lock = layout.MemberLock(directory)
     if not lock.acquire(timeout=LOCK_TIMEOUT):
-        return _failed(directory, EXIT_INPUT, f"error: {directory} is still in use by another process after "
+        return _failed(directory, ExitCode.INPUT, f"error: {directory} is still in use by another process after "
                                               f"{LOCK_TIMEOUT:g} s")
     try:
         return run_member(directory)

@@ -74,7 +74,7 @@ BED = [(a, s) for a in (2e-5, 3e-5) for s in (1, 2)]
 
 
 def sweep_cmd(*args, timeout=600):
-    return subprocess.run([sys.executable, "-m", "taichigran.sweep", *map(str, args)], capture_output=True, text=True,
+    return subprocess.run([sys.executable, "-m", "taichigran", "sweep", *map(str, args)], capture_output=True, text=True,
                           timeout=timeout)
 
 
@@ -158,7 +158,7 @@ def test_a_bad_member_fails_alone_with_its_error_and_log(sweep_a):
     log = (out / "unstable_seed-1" / "member.log").read_text()
     assert "Traceback" not in log and "taichigran: error:" in log
     assert status(out / "unstable_seed-1")["exit_code"] == 2
-    shown = subprocess.run([sys.executable, "-m", "taichigran.sweep", "--status", str(out)], capture_output=True,
+    shown = subprocess.run([sys.executable, "-m", "taichigran", "sweep", "--status", str(out)], capture_output=True,
                            text=True, timeout=60)
     assert shown.returncode == 0
     assert "7 members: 5 done, 0 running, 2 failed, 0 queued" in " ".join(shown.stdout.split())
@@ -239,7 +239,7 @@ def test_killed_member_and_killed_worker_resume_from_checkpoints_to_the_same_res
                         "output.checkpoint_every=0.3", "run.threads=1")
     out = tmp_path / "out"
     member = out / "k_seed-1"
-    proc = subprocess.Popen([sys.executable, "-m", "taichigran.sweep", str(tmp_path / "kill.toml"), "--out", str(out),
+    proc = subprocess.Popen([sys.executable, "-m", "taichigran", "sweep", str(tmp_path / "kill.toml"), "--out", str(out),
                              "--workers", "1", "--threads-per-run", "1"], stderr=subprocess.PIPE, text=True)
     try:
         # 1. kill the member process (as the OOM killer would) once it has checkpointed a part of its shaking

@@ -14,9 +14,12 @@ from __future__ import annotations
 
 import sys
 
-from ..errors import InputError
+from ..errors import ExitCode, InputError
 
-EXIT_OK, EXIT_FAILED, EXIT_INPUT, EXIT_INTERRUPTED = 0, 1, 2, 130
+NAME = "sweep"
+HELP = "run a sweep file's members on Dask (local, --scheduler, --jobqueue); --status DIR"
+DESCRIPTION = ("Run a sweep file's members (one run directory each) on a Dask cluster; the same command again "
+               "does only the missing work.")
 
 
 def add_arguments(p) -> None:
@@ -33,15 +36,6 @@ def add_arguments(p) -> None:
     p.add_argument("--memory", metavar="M", help="--jobqueue: memory per job (e.g. 16GB)")
     p.add_argument("--walltime", metavar="T", help="--jobqueue: wall time per job (e.g. 24:00:00)")
     p.add_argument("--queue", metavar="Q", help="--jobqueue: queue or partition")
-
-
-def run(args) -> int:
-    """``taichigran sweep`` from parsed arguments; returns the exit code."""
-    try:
-        return _run(args)
-    except InputError as exc:
-        print(f"taichigran sweep: error: {' '.join(str(exc).split())}", file=sys.stderr)
-        return EXIT_INPUT
 
 
 def _check(args) -> None:
@@ -61,9 +55,10 @@ def _check(args) -> None:
             raise InputError(f"--{name.replace('_', '-')} must be >= 1, got {value}")
 
 
-def _run(args) -> int:
+def run(args) -> int:
+    """``taichigran sweep`` from parsed arguments; returns the exit code."""
     _check(args)
-    from . import layout, progress
+    from ..sweep import layout, progress
 
     if args.status:
         return progress.print_status(args.status)
@@ -72,8 +67,8 @@ def _run(args) -> int:
     except ImportError:
         raise InputError("taichigran sweep needs Dask: pip install 'taichigran[sweep]' "
                          "(dask[distributed] and dask-jobqueue)") from None
-    from . import cluster, execute
-    from .spec import load_sweep
+    from ..sweep import cluster, execute
+    from ..sweep.spec import load_sweep
 
     # the threads of a member go into its config; locally they depend on how many members are left
     sweep = load_sweep(args.sweep, out_dir=args.out)
@@ -115,23 +110,9 @@ def _report(sweep, outcome, skipped: int) -> int:
     for r in outcome.failed:
         print(f"  {r['name']}: {r['message']} (log: {r['log']})", file=sys.stderr)
     code = outcome.exit_code
-    if code == EXIT_INTERRUPTED:
+    if code == ExitCode.INTERRUPTED:
         print(f"taichigran sweep: interrupted; the same command continues: taichigran sweep {sweep.path} "
               f"--out {sweep.out_dir}", file=sys.stderr)
     elif done:
         print(f"taichigran sweep: analyze with: taichigran analyze {sweep.out_dir}", file=sys.stderr)
     return code
-
-
-def main(argv=None) -> int:
-    """``python -m taichigran.sweep`` (the same as ``taichigran sweep``)."""
-    import argparse
-
-    class _Parser(argparse.ArgumentParser):
-        def error(self, message):
-            self.exit(EXIT_INPUT, f"{self.prog}: error: {message}\n")
-
-    parser = _Parser(prog="taichigran sweep", description="Run a sweep file's members (one run directory each) "
-                     "on a Dask cluster; the same command again does only the missing work.")
-    add_arguments(parser)
-    return run(parser.parse_args(argv))
