@@ -192,9 +192,9 @@ def test_writer_that_dies_keeps_every_flushed_row(tmp_path):
 def test_reopen_upgrades_a_file_older_than_swmr(tmp_path, rng, monkeypatch):
     """A trajectory in the HDF5 1.8 format without SWMR (as taichigran wrote before) is rebuilt in
     the 1.10 format on reopening and then continues like any other."""
-    import taichigran.io.h5md as h5md
+    import taichigran.io.h5md.writer as h5md_writer
 
-    monkeypatch.setattr(h5md, "_LIBVER", ("v108", "latest"))
+    monkeypatch.setattr(h5md_writer, "LIBVER", ("v108", "latest"))
     monkeypatch.setattr(h5py.File, "swmr_mode", property(lambda f: False, lambda f, on: None))
     old = tmp_path / "old.h5"
     _, data = _write(old, rng, frames=4)

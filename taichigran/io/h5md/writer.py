@@ -1,0 +1,332 @@
+"""Writing a taichigran H5MD trajectory: :class:`TrajectoryWriter` (numpy and h5py only).
+
+Crash safety: the writer works in HDF5's single-writer/multiple-reader (SWMR) mode, whose ordered
+flushes leave the file valid whatever instant the process dies at, so that everything flushed
+before a checkpoint survives a SIGKILL or a power cut. (Without SWMR a chunk rewritten after the last
+flush can destroy rows flushed long before.) A file left open by a killed writer is repaired when it
+is reopened (:meth:`TrajectoryWriter.open_existing`, :func:`~taichigran.io.h5md.repair.rebuild`).
+"""
+
+from __future__ import annotations
+
+import getpass
+import hashlib
+import os
+
+import numpy as np
+
+from ...errors import InputError
+from .layout import (
+    COMPRESSION, FRAME_UNITS, H5MD_VERSION, LIBVER, MSD_QUANTITIES, OBSERVABLE_UNITS, UNITS_MODULE_VERSION,
+    attr_value, checked_dataset, fixed_string, h5py_module, particle_chunk, set_unit, short_error, vlen_ascii,
+)
+from .reader import TrajectoryReader
+from .repair import marked_open, rebuild
+
+
+class TrajectoryWriter:
+    """Write a taichigran H5MD 1.1 trajectory.
+
+    Parameters
+    ----------
+    path : str
+        The file to create (an existing file is replaced: the caller decides whether that is allowed).
+    radius, mass : (N,) numpy.ndarray
+        Particle radii [m] and masses [kg] in id order (time independent).
+    config : taichigran.config.Config
+        The resolved run configuration, stored in ``/parameters``.
+    msd_layout : dict, optional
+        Shapes and axes of the on-the-fly (r)MSD results (see :meth:`MSDAccumulator.layout
+        <taichigran.run.msd.MSDAccumulator.layout>`): ``waiting_times`` (W,) [s], ``lags`` (L,) [s],
+        ``lag_steps`` (L,), ``per_particle_lags`` (P,) [s], ``body_point_radius`` [m] (0: each
+        particle's own radius). The results start as NaN and are filled by :meth:`write_msd`.
+    author : str, optional
+        ``/h5md/author/name`` (default: the login name).
+
+    Use :meth:`open_existing` to continue a file after a resume.
+    """
+
+    def __init__(self, path, *, radius, mass, config, msd_layout=None, author=None):
+        h5py = h5py_module()
+        from ... import __version__
+
+        radius = np.asarray(radius, dtype=np.float64)
+        mass = np.asarray(mass, dtype=np.float64)
+        n = radius.shape[0]
+        if radius.shape != (n,) or mass.shape != (n,):
+            raise ValueError("radius and mass must be (N,) arrays")
+        self.path = os.fspath(path)
+        self.n_particles = n
+        f = h5py.File(self.path, "w", libver=LIBVER)
+        self._file = f
+        try:
+            h = f.create_group("h5md")
+            h.attrs.create("version", np.asarray(H5MD_VERSION, dtype=np.int32))
+            a = h.create_group("author")
+            a.attrs["name"] = fixed_string(author or _login_name())
+            c = h.create_group("creator")
+            c.attrs["name"] = fixed_string("taichigran")
+            c.attrs["version"] = fixed_string(__version__)
+            u = h.create_group("modules").create_group("units")
+            u.attrs.create("version", np.asarray(UNITS_MODULE_VERSION, dtype=np.int32))
+            u.attrs.create("system", "SI", dtype=vlen_ascii(h5py))
+
+            p = f.create_group("particles/all")
+            box = p.create_group("box")
+            box.attrs.create("dimension", np.int32(3))
+            box.attrs["boundary"] = np.array([b"none"] * 3, dtype="S4")
+            pos = p.create_group("position")
+            self._new_step_time(pos)
+            self._new_value(pos, (n, 3), FRAME_UNITS["position"], chunk_particles=True)
+            for name in ("velocity", "angular_velocity", "orientation"):
+                g = p.create_group(name)
+                g["step"], g["time"] = pos["step"], pos["time"]  # hard links: one frame clock
+                self._new_value(g, (n, 4 if name == "orientation" else 3), FRAME_UNITS[name], chunk_particles=True)
+            for name in ("edges", "offset"):
+                g = box.create_group(name)
+                g["step"], g["time"] = pos["step"], pos["time"]
+                self._new_value(g, (3,), "m")
+            set_unit(checked_dataset(p, "radius", radius), "m")
+            set_unit(checked_dataset(p, "mass", mass), "kg")
+            checked_dataset(p, "id", np.arange(n, dtype=np.int64))
+
+            obs = f.create_group("observables")
+            first = None
+            for name, unit in OBSERVABLE_UNITS.items():
+                g = obs.create_group(name)
+                if first is None:
+                    self._new_step_time(g)
+                    first = g
+                else:
+                    g["step"], g["time"] = first["step"], first["time"]
+                self._new_value(g, (), unit)
+            if msd_layout is not None:
+                self._create_msd(obs, msd_layout)
+
+            par = f.create_group("parameters")
+            # fixed-length text: in the checksummed object header (HDF5 keeps variable-length
+            # strings in its global heap, which has no checksum; a damaged one can even hang a reader)
+            toml = config.to_toml().encode("utf-8")
+            par.attrs.create("config_toml", np.bytes_(toml), dtype=h5py.string_dtype("utf-8", max(1, len(toml))))
+            par.attrs["config_toml_sha256"] = np.bytes_(hashlib.sha256(toml).hexdigest())
+            for section, table in config.to_dict().items():
+                s = par.create_group(section)
+                for key, value in table.items():
+                    s.attrs[key] = attr_value(value)
+            f.flush()
+            f.swmr_mode = True  # every object exists now; from here on the file only grows
+        except BaseException:
+            f.close()
+            raise
+        self._bind()
+
+    # ---- construction helpers ---------------------------------------------------------------------
+    @staticmethod
+    def _new_step_time(group):
+        group.create_dataset("step", shape=(0,), maxshape=(None,), dtype=np.int64, chunks=(1024,), **COMPRESSION)
+        t = group.create_dataset("time", shape=(0,), maxshape=(None,), dtype=np.float64, chunks=(1024,), **COMPRESSION)
+        set_unit(t, "s")
+
+    def _new_value(self, group, item_shape, unit, chunk_particles=False):
+        if chunk_particles:
+            chunks = (1, particle_chunk(item_shape[0])) + tuple(item_shape[1:])
+        else:
+            chunks = (1024,) + tuple(item_shape)
+        d = group.create_dataset(
+            "value", shape=(0,) + tuple(item_shape), maxshape=(None,) + tuple(item_shape),
+            dtype=np.float64, chunks=chunks, **COMPRESSION,
+        )
+        set_unit(d, unit)
+
+    def _create_msd(self, obs, layout):
+        w = np.asarray(layout["waiting_times"], dtype=np.float64)
+        lags = np.asarray(layout["lags"], dtype=np.float64)
+        lag_steps = np.asarray(layout["lag_steps"], dtype=np.int64)
+        pp = np.asarray(layout["per_particle_lags"], dtype=np.float64)
+        n, nw, nl, npp = self.n_particles, len(w), len(lags), len(pp)
+        g = obs.create_group("msd")
+        g.attrs["body_point_radius"] = float(layout["body_point_radius"])
+        set_unit(checked_dataset(g, "waiting_times", w), "s")
+        set_unit(checked_dataset(g, "lags", lags), "s")
+        checked_dataset(g, "lag_steps", lag_steps)
+        checked_dataset(g, "packing_fraction", np.full(nw, np.nan))
+        for q in MSD_QUANTITIES:
+            set_unit(checked_dataset(g, q, np.full((nw, nl), np.nan)), "m+2")
+        ppg = g.create_group("per_particle")
+        set_unit(checked_dataset(ppg, "lags", pp), "s")
+        for q in MSD_QUANTITIES:
+            d = ppg.create_dataset(
+                q, shape=(nw, npp, n), dtype=np.float64, fillvalue=np.nan,
+                chunks=(1, 1, particle_chunk(n)) if nw and npp else None, **(COMPRESSION if nw and npp else {}),
+            )
+            set_unit(d, "m+2")
+
+    def _bind(self):
+        f = self._file
+        p = f["particles/all"]
+        self._frame_groups = {name: p[name] for name in FRAME_UNITS}
+        self._frame_groups["edges"] = p["box/edges"]
+        self._frame_groups["offset"] = p["box/offset"]
+        self._frame_step = p["position/step"]
+        self._frame_time = p["position/time"]
+        self._obs_groups = {name: f["observables"][name] for name in OBSERVABLE_UNITS}
+        first = next(iter(self._obs_groups.values()))
+        self._obs_step, self._obs_time = first["step"], first["time"]
+        self._msd = f["observables/msd"] if "msd" in f["observables"] else None
+
+    # ---- reopening (resume) -----------------------------------------------------------------------
+    @classmethod
+    def open_existing(cls, path, *, frames: int, observables: int) -> "TrajectoryWriter":
+        """Reopen a trajectory written by this class and truncate it to ``frames`` frames and
+        ``observables`` observable rows (the counts stored in a checkpoint): whatever was written
+        after that checkpoint is dropped and will be written again identically.
+
+        A file still marked open by a writer that was killed, or one in a format older than SWMR,
+        is first rebuilt (:func:`rebuild`). The rows kept are read once first
+        (:meth:`TrajectoryReader.verify`): a damaged file raises DamagedFileError untouched."""
+        h5py = h5py_module()
+        self = cls.__new__(cls)
+        self.path = os.fspath(path)
+        if not os.path.exists(self.path):
+            raise InputError(f"trajectory not found: {self.path}")
+        with TrajectoryReader(self.path) as reader:
+            reader.verify(frames=frames, observables=observables)
+        try:
+            f = h5py.File(self.path, "r+", libver=LIBVER)
+        except OSError as exc:
+            if not marked_open(exc):
+                raise InputError(f"{self.path} is not a readable HDF5 file, corrupt or truncated ({short_error(exc)})") from None
+            f = None
+        #: why the file was rebuilt before reopening ("" when it was not)
+        self.rebuilt = ""
+        if f is None or f.id.get_create_plist().get_version()[0] < 3:  # superblock v3: SWMR-capable
+            self.rebuilt = "left open by a writer that was killed" if f is None else "older than SWMR"
+            if f is not None:
+                f.close()
+            rebuild(self.path)
+            try:
+                f = h5py.File(self.path, "r+", libver=LIBVER)
+            except OSError as exc:
+                raise InputError(f"{self.path} is not a writable HDF5 file ({short_error(exc)})") from None
+        self._file = f
+        try:
+            self._bind()
+        except KeyError:
+            self._file.close()
+            raise InputError(f"{self.path} is not a taichigran H5MD trajectory") from None
+        self.n_particles = self._frame_groups["position"]["value"].shape[1]
+        have_f, have_o = self._frame_step.shape[0], self._obs_step.shape[0]
+        if have_f < frames or have_o < observables:
+            self._file.close()
+            raise InputError(
+                f"{self.path} holds {have_f} frames and {have_o} observable rows, fewer than the checkpoint's "
+                f"{frames} and {observables}: it does not belong to this checkpoint"
+            )
+        try:
+            self._truncate(frames, observables)
+            self._file.swmr_mode = True
+        except (OSError, RuntimeError, ValueError) as exc:
+            self._file.close()
+            raise InputError(f"{self.path} is damaged: cannot truncate it to the checkpoint ({short_error(exc)})") from None
+        return self
+
+    def _truncate(self, frames: int, observables: int):
+        self._frame_step.resize((frames,))
+        self._frame_time.resize((frames,))
+        for g in self._frame_groups.values():
+            g["value"].resize(frames, axis=0)
+        self._obs_step.resize((observables,))
+        self._obs_time.resize((observables,))
+        for g in self._obs_groups.values():
+            g["value"].resize(observables, axis=0)
+        self._file.flush()
+
+    # ---- writing ----------------------------------------------------------------------------------
+    @property
+    def frames_written(self) -> int:
+        """Number of frames in the file."""
+        return int(self._frame_step.shape[0])
+
+    @property
+    def observables_written(self) -> int:
+        """Number of observable rows in the file."""
+        return int(self._obs_step.shape[0])
+
+    @property
+    def last_frame_step(self) -> int | None:
+        n = self.frames_written
+        return int(self._frame_step[n - 1]) if n else None
+
+    @property
+    def last_observable_step(self) -> int | None:
+        n = self.observables_written
+        return int(self._obs_step[n - 1]) if n else None
+
+    @staticmethod
+    def _append(dataset, value):
+        i = dataset.shape[0]
+        dataset.resize(i + 1, axis=0)
+        dataset[i] = value
+
+    def write_frame(self, step: int, time: float, *, position, velocity, angular_velocity, orientation,
+                    box_edges, box_offset):
+        """Append one frame: ``position``, ``velocity``, ``angular_velocity`` (N,3) [m, m/s, 1/s],
+        ``orientation`` (N,4) unit quaternions (w,x,y,z), ``box_edges`` (3,) container edge lengths
+        [m], ``box_offset`` (3,) lower corner of the container [m]; ``step`` on the shaking clock,
+        ``time`` [s]. Flushes the file."""
+        self._append(self._frame_step, int(step))
+        self._append(self._frame_time, float(time))
+        for name, value in (("position", position), ("velocity", velocity), ("angular_velocity", angular_velocity),
+                            ("orientation", orientation), ("edges", box_edges), ("offset", box_offset)):
+            self._append(self._frame_groups[name]["value"], np.asarray(value, dtype=np.float64))
+        self._file.flush()
+
+    def write_observables(self, step: int, time: float, values: dict):
+        """Append one row of the scalar observables (``values``: name -> float, every name of
+        :data:`OBSERVABLE_UNITS`). Flushes the file."""
+        missing = set(OBSERVABLE_UNITS) - set(values)
+        if missing:
+            raise ValueError(f"missing observables: {sorted(missing)}")
+        self._append(self._obs_step, int(step))
+        self._append(self._obs_time, float(time))
+        for name, g in self._obs_groups.items():
+            self._append(g["value"], float(values[name]))
+        self._file.flush()
+
+    def write_msd(self, means: dict, packing_fraction=None, per_particle: dict | None = None):
+        """Store (r)MSD results: ``means`` name -> (W, L) [m^2] (every name of :data:`MSD_QUANTITIES`
+        present is rewritten), ``packing_fraction`` (W,), and ``per_particle`` as
+        ``{name: [(w, p, values (N,)), ...]}`` slices. Flushes the file."""
+        if self._msd is None:
+            raise RuntimeError("this trajectory was created without an msd layout")
+        for name, value in means.items():
+            self._msd[name][...] = value
+        if packing_fraction is not None:
+            self._msd["packing_fraction"][...] = packing_fraction
+        for name, slices in (per_particle or {}).items():
+            d = self._msd["per_particle"][name]
+            for w, p, values in slices:
+                d[w, p, :] = values
+        self._file.flush()
+
+    def flush(self):
+        self._file.flush()
+
+    def close(self):
+        """Flush and close the file (idempotent)."""
+        if getattr(self, "_file", None) is not None and self._file.id.valid:
+            self._file.flush()
+            self._file.close()
+
+    def __enter__(self):
+        return self
+
+    def __exit__(self, *exc):
+        self.close()
+
+
+def _login_name() -> str:
+    try:
+        return getpass.getuser()
+    except Exception:
+        return "unknown"
