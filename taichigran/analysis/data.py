@@ -6,7 +6,7 @@ id order), so that every analysis class works on either, and on arrays from anyw
 - a taichigran run directory (``config.toml`` + ``trajectory.h5``, H5MD 1.1, the layout of
   ``docs/output-format.md``), read through the runs' own
   :class:`taichigran.io.h5md.TrajectoryReader`: :class:`RunData`;
-- a LAMMPS dump file, read with :func:`taichigran.io.lammps.read_dump`:
+- a LAMMPS dump file, read with :func:`taichigran.io.dump.read_dump`:
   :func:`frames_from_lammps_dump`.
 
 Every problem with a file (missing, not HDF5, a required element absent or malformed) raises
@@ -260,7 +260,7 @@ def _at_steps(series, steps):
 
 
 def frames_from_lammps_dump(path, dt: float | None = None, time_origin_step: int | None = None) -> Frames:
-    """Frames from a LAMMPS dump file, read with :func:`taichigran.io.lammps.read_dump`.
+    """Frames from a LAMMPS dump file, read with :func:`taichigran.io.dump.read_dump`.
 
     Times: the dump's own ``ITEM: TIME`` when every snapshot has one and ``dt`` is None, else
     (step - origin) dt with origin = ``time_origin_step`` (default the first snapshot's step),
@@ -268,7 +268,7 @@ def frames_from_lammps_dump(path, dt: float | None = None, time_origin_step: int
     omegax omegay omegaz; rows in id order. The box bounds of each snapshot become
     ``box``; the container motion is not in a dump (None).
     """
-    from ..io.lammps import read_dump
+    from ..io.dump import read_dump
 
     snapshots = read_dump(path)
     if not snapshots:

@@ -1,9 +1,9 @@
 """``taichigran export``: a trajectory's frames in the formats other tools open.
 
-- ``lammps-dump``: LAMMPS ``dump custom`` text (:func:`taichigran.io.lammps.write_dump`); OVITO
+- ``lammps-dump``: LAMMPS ``dump custom`` text (:func:`taichigran.io.dump.write_dump`); OVITO
   maps id, x y z, radius, vx vy vz, omegax omegay omegaz and quatw quati quatj quatk to Particle
   Identifier, Position, Radius, Velocity, Angular Velocity and Orientation, the box to the cell.
-- ``xyz``: extended XYZ (:func:`taichigran.io.lammps.write_xyz`), the same properties for OVITO
+- ``xyz``: extended XYZ (:func:`taichigran.io.xyz.write_xyz`), the same properties for OVITO
   and ASE.
 - ``gsd``: HOOMD-blue's GSD (:func:`taichigran.io.gsd.write_gsd`), for OVITO, freud, MDAnalysis
   and HOOMD; needs the ``gsd`` package.
@@ -25,12 +25,11 @@ FORMATS = {"lammps-dump": ".dump", "xyz": ".xyz", "gsd": ".gsd"}
 
 def trajectory_frames(tr, indices):
     """The frames ``indices`` of an open :class:`~taichigran.io.h5md.TrajectoryReader` as the
-    frame dicts of :func:`taichigran.io.lammps.write_dump` (SI units; ids 1..N)."""
+    frame dicts of :func:`taichigran.io.dump.write_dump` (SI units; ids 1..N)."""
     ids = tr.ids + 1  # LAMMPS ids start at 1
     for i in indices:
         f = tr.frame(i)
-        lo, hi = f.box_offset, f.box_offset + f.box_edges
-        yield {"step": f.step, "time": f.time, "box": [[lo[k], hi[k]] for k in range(3)],
+        yield {"step": f.step, "time": f.time, "box": f.box.bounds(),
                "position": f.position, "radius": tr.radius, "mass": tr.mass, "velocity": f.velocity,
                "angular_velocity": f.angular_velocity, "orientation": f.orientation, "id": ids}
 
@@ -38,11 +37,11 @@ def trajectory_frames(tr, indices):
 def writer(fmt: str):
     """The writer function ``(path, frames)`` of an export format."""
     if fmt == "lammps-dump":
-        from .lammps import write_dump
+        from .dump import write_dump
 
         return write_dump
     if fmt == "xyz":
-        from .lammps import write_xyz
+        from .xyz import write_xyz
 
         return write_xyz
     if fmt == "gsd":

@@ -1,6 +1,6 @@
 """GSD export (HOOMD-blue's trajectory format; OVITO, freud, MDAnalysis and HOOMD read it).
 
-:func:`write_gsd` takes the frames of :func:`taichigran.io.lammps.write_dump` and writes one GSD
+:func:`write_gsd` takes the frames of :func:`taichigran.io.dump.write_dump` and writes one GSD
 frame each, in the HOOMD schema (``gsd.hoomd``; needs the ``gsd`` package from PyPI):
 
 - ``configuration/box`` = [Lx, Ly, Lz, 0, 0, 0], the container's edges; ``configuration/step``.
@@ -91,7 +91,7 @@ def _frame(hoomd, frame: dict):
 def write_gsd(path, frames, *, append: bool = False) -> None:
     """Write frames as a GSD file (HOOMD schema; see the module docstring for the fields).
 
-    frames: an iterable of dicts as for :func:`taichigran.io.lammps.write_dump` (step, box (3,2)
+    frames: an iterable of dicts as for :func:`taichigran.io.dump.write_dump` (step, box (3,2)
     [m], position (N,3) [m], optional time [s], radius (N,) [m], velocity (N,3) [m/s],
     angular_velocity (N,3) [1/s], orientation (N,4) (w, x, y, z), id (N,): rows are written in id
     order) and, for moment_inertia and angmom, mass (N,) [kg]. append: add to an existing file.

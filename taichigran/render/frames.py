@@ -68,11 +68,12 @@ class Trajectory:
 
             phi = packing_fraction_centers(f.position, self._reader.radius)
         cv = self._observable_at("container_velocity", f.step)
+        box = f.box
         return Frame(
             position=f.position,
             radius=self._reader.radius,
-            box_lower=np.asarray(f.box_offset, float),
-            box_upper=np.asarray(f.box_offset, float) + np.asarray(f.box_edges, float),
+            box_lower=box.lower,
+            box_upper=box.upper,
             velocity=f.velocity,
             angular_velocity=f.angular_velocity,
             time=f.time,

@@ -48,7 +48,7 @@ def _check_box(path, box, cfg, where: str) -> np.ndarray:
 
 def _dump_frame(path, target: float):
     from ..analysis.packing import packing_fraction_centers
-    from ..io.lammps import read_dump
+    from ..io.dump import read_dump
 
     frames = read_dump(path)
     if not frames:

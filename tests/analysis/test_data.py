@@ -1,11 +1,11 @@
-"""LAMMPS dump files (taichigran.io.lammps) read into the analysis' Frames."""
+"""LAMMPS dump files (taichigran.io.dump) read into the analysis' Frames."""
 
 import numpy as np
 import pytest
 
 from taichigran.analysis import MSD, frames_from_lammps_dump
 from taichigran.errors import InputError
-from taichigran.io.lammps import write_dump
+from taichigran.io.dump import write_dump
 
 
 def test_dump_reads_back_equal_in_id_order_and_feeds_the_msd(tmp_path):

@@ -150,7 +150,8 @@ def test_corrupt_files_in_resume_export_and_initial_from(tmp_path, capsys, old_r
 
 
 def test_run_export_and_h5md_units(tmp_path, capsys):
-    from taichigran.io.lammps import read_dump, read_xyz
+    from taichigran.io.dump import read_dump
+    from taichigran.io.xyz import read_xyz
 
     out = tmp_path / "run"
     code, _, err = run_cli(capsys, "run", write_tiny(tmp_path), "--out", out, "--quiet", "--set", "output.analyze=true")

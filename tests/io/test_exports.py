@@ -7,9 +7,10 @@ import numpy as np
 import pytest
 
 from taichigran.errors import InputError
-from taichigran.io import lammps as lmp_io
+from taichigran.io.dump import DUMP_COLUMNS, ORIENTATION_COLUMNS, read_dump
 from taichigran.io.export import FORMATS, export_trajectory
 from taichigran.io.h5md import TrajectoryReader
+from taichigran.io.xyz import read_xyz
 
 from support.optional import require
 from support.quaternions import quat_mul, rotation_matrix
@@ -65,15 +66,15 @@ def test_ovito_reads_every_field_and_the_shaken_cell(traj, tmp_path, fmt):
 
 def test_dump_and_xyz_orientations_read_back_exactly(traj, tmp_path):
     path, data = traj
-    for fmt, read in (("lammps-dump", lmp_io.read_dump), ("xyz", lmp_io.read_xyz)):
+    for fmt, read in (("lammps-dump", read_dump), ("xyz", read_xyz)):
         out = tmp_path / ("t" + FORMATS[fmt])
         _export(path, fmt, out)
         back = read(out)
         for k, b in enumerate(back):
             np.testing.assert_array_equal(b["orientation"], data["orientation"][k])
             np.testing.assert_array_equal(b["position"], data["position"][k])
-    dump_columns = lmp_io.read_dump(tmp_path / "t.dump")[0]["columns"]
-    assert dump_columns == list(lmp_io.DUMP_COLUMNS) + list(lmp_io.ORIENTATION_COLUMNS)
+    dump_columns = read_dump(tmp_path / "t.dump")[0]["columns"]
+    assert dump_columns == list(DUMP_COLUMNS) + list(ORIENTATION_COLUMNS)
 
 
 def test_gsd_as_hoomd_defines_it(traj, tmp_path):

@@ -1,5 +1,6 @@
-"""LAMMPS data files, dump files and extended XYZ: round trips, and LAMMPS itself reading our data
-file and writing a dump that read_dump gives back exactly."""
+"""LAMMPS data files and input scripts (taichigran.io.lammps): masses as LAMMPS computes them,
+LAMMPS itself reading our data file and writing a dump that read_dump gives back exactly, the
+input script run standalone, and LAMMPS loaded without LD_LIBRARY_PATH."""
 
 import importlib.util
 import os
@@ -11,103 +12,13 @@ import pytest
 
 from taichigran.errors import InputError
 from taichigran.io import lammps as lmp_io
+from taichigran.io.dump import read_dump
+from taichigran.io.lammps.data import _sphere_density
+from taichigran.io.lammps.run import _import_lammps
 
 from support.small_box import small_box  # noqa: E402
 
 needs_lammps = pytest.mark.skipif(not lmp_io.lammps_available(), reason=lmp_io.INSTALL_HINT)
-
-
-def _frames(n=25, count=3, seed=3):
-    rng = np.random.default_rng(seed)
-    out = []
-    for k in range(count):
-        out.append(dict(
-            step=1000 * k,
-            time=k * 1e-4 + 1e-9 / 3,
-            box=np.array([[0.0, 1e-3], [-2e-5, 1e-3 + 2e-5], [np.pi * 1e-6, 2e-3]]),
-            position=rng.uniform(0, 1e-3, size=(n, 3)),
-            radius=rng.uniform(5e-5, 8e-5, size=n),
-            velocity=rng.normal(size=(n, 3)) / 7,
-            angular_velocity=rng.normal(size=(n, 3)) * 1e3,
-        ))
-    return out
-
-
-def test_dump_round_trip_is_exact(tmp_path):
-    frames = _frames()
-    path = tmp_path / "t.dump"
-    lmp_io.write_dump(path, frames[:2])
-    lmp_io.write_dump(path, frames[2:], append=True)
-    back = lmp_io.read_dump(path)
-    assert [f["step"] for f in back] == [0, 1000, 2000]
-    for f, b in zip(frames, back):
-        assert b["n"] == 25 and b["time"] == f["time"]
-        assert b["columns"] == list(lmp_io.DUMP_COLUMNS)
-        np.testing.assert_array_equal(b["id"], np.arange(1, 26))
-        np.testing.assert_array_equal(b["type"], np.ones(25))
-        np.testing.assert_array_equal(b["box"], f["box"])
-        for key in ("position", "radius", "velocity", "angular_velocity"):
-            np.testing.assert_array_equal(b[key], f[key])
-        np.testing.assert_array_equal(b["x"], f["position"][:, 0])
-
-
-def test_read_dump_sorts_rows_by_id(tmp_path):
-    f = _frames(count=1)[0]
-    perm = np.random.default_rng(0).permutation(25)
-    shuffled = {k: (v[perm] if isinstance(v, np.ndarray) and v.ndim and len(v) == 25 else v) for k, v in f.items()}
-    shuffled["id"] = perm + 1
-    path = tmp_path / "s.dump"
-    lmp_io.write_dump(path, [shuffled])
-    b = lmp_io.read_dump(path)[0]
-    np.testing.assert_array_equal(b["id"], np.arange(1, 26))
-    np.testing.assert_array_equal(b["position"], f["position"])
-    np.testing.assert_array_equal(b["angular_velocity"], f["angular_velocity"])
-
-
-def test_read_dump_rejects_broken_files(tmp_path):
-    path = tmp_path / "t.dump"
-    lmp_io.write_dump(path, _frames(count=1))
-    text = path.read_text().splitlines()
-    (tmp_path / "cut.dump").write_text("\n".join(text[:-3]) + "\n")
-    with pytest.raises(InputError, match="truncated"):
-        lmp_io.read_dump(tmp_path / "cut.dump")
-    text[12] = text[12] + " 1.0"
-    (tmp_path / "bad.dump").write_text("\n".join(text) + "\n")
-    with pytest.raises(InputError, match="values for 12 columns"):
-        lmp_io.read_dump(tmp_path / "bad.dump")
-    with pytest.raises(InputError, match="cannot read"):
-        lmp_io.read_dump(tmp_path / "missing.dump")
-
-
-def test_xyz_round_trip_is_exact(tmp_path):
-    frames = _frames(count=2)
-    path = tmp_path / "t.xyz"
-    lmp_io.write_xyz(path, frames)
-    lines = path.read_text().splitlines()
-    assert lines[0] == "25"
-    assert lines[1].startswith('Lattice="0.001 0 0 0 ') and 'Origin="0.0 -2e-05 ' in lines[1]
-    assert "Properties=id:I:1:species:S:1:pos:R:3:radius:R:1:velo:R:3:omega:R:3" in lines[1]
-    assert lines[2].split()[:2] == ["1", "X"]
-    back = lmp_io.read_xyz(path)
-    assert len(back) == 2
-    for f, b in zip(frames, back):
-        assert b["step"] == f["step"] and b["time"] == f["time"]
-        np.testing.assert_allclose(b["box"], f["box"], rtol=1e-15, atol=0)  # origin + edge length
-        np.testing.assert_array_equal(b["id"], np.arange(1, 26))
-        for key in ("position", "radius", "velocity", "angular_velocity"):
-            np.testing.assert_array_equal(b[key], f[key])
-
-
-def test_frame_from_state_is_the_container_at_its_offset(tmp_path):
-    cfg, state = small_box()
-    state = dict(state, step=7, shaking_time=7e-7, container_offset=2.5e-6)
-    frame = lmp_io.frame_from_state(state, cfg.box.size)
-    L = cfg.box.size
-    np.testing.assert_array_equal(frame["box"], [[0, L[0]], [0, L[1]], [2.5e-6, L[2] + 2.5e-6]])
-    lmp_io.write_dump(tmp_path / "f.dump", [frame])
-    back = lmp_io.read_dump(tmp_path / "f.dump")[0]
-    assert back["step"] == 7 and back["time"] == 7e-7
-    np.testing.assert_array_equal(back["angular_velocity"], state["angular_velocity"])
 
 
 def test_data_file_masses_as_lammps_computes_them():
@@ -116,7 +27,7 @@ def test_data_file_masses_as_lammps_computes_them():
     cfg, state = small_box(n=200)
     rng = np.random.default_rng(1)
     mass = state["mass"] * (1 + 1e-3 * rng.uniform(-1, 1, size=len(state["mass"])))
-    density = lmp_io._sphere_density(state["radius"], mass)
+    density = _sphere_density(state["radius"], mass)
     r = state["radius"]
     got = density * (4.0 * np.pi / 3.0 * r * r * r)
     assert np.count_nonzero(got == mass) >= 190
@@ -127,7 +38,7 @@ def test_data_file_masses_as_lammps_computes_them():
 def test_lammps_reads_our_data_file_and_we_read_its_dump(tmp_path):
     cfg, state = small_box()
     out = lmp_io.run_lammps(state, cfg, 40, workdir=tmp_path, dump_every=20)
-    frames = lmp_io.read_dump(tmp_path / "traj.dump")
+    frames = read_dump(tmp_path / "traj.dump")
     # LAMMPS' step counter includes the wiggle clock shift (phase 0: 25000 steps)
     k0 = lmp_io.wiggle_clock_shift(cfg)
     assert [f["step"] for f in frames] == [k0, k0 + 20, k0 + 40]
@@ -151,7 +62,7 @@ def test_lammps_reads_our_data_file_and_we_read_its_dump(tmp_path):
 def test_lammps_masses_from_our_data_file_and_a_dump_with_units_and_time(tmp_path):
     cfg, state = small_box()
     lmp_io.write_data(tmp_path / "s.data", state, cfg)
-    lmp_cls = lmp_io._import_lammps()
+    lmp_cls = _import_lammps()
     lmp = lmp_cls(cmdargs=["-log", "none", "-screen", "none", "-nocite"])
     dump = tmp_path / "units.dump"
     try:
@@ -174,7 +85,7 @@ def test_lammps_masses_from_our_data_file_and_a_dump_with_units_and_time(tmp_pat
         force[ids] = np.asarray(lmp.numpy.extract_atom("f"))[:n]
     finally:
         lmp.close()
-    (frame,) = lmp_io.read_dump(dump)
+    (frame,) = read_dump(dump)
     assert frame["step"] == 0 and frame["time"] == 0.0
     np.testing.assert_array_equal(frame["position"], state["position"])
     np.testing.assert_array_equal(frame["angular_velocity"], state["angular_velocity"])
@@ -188,7 +99,7 @@ def test_exported_input_script_runs_standalone(tmp_path):
     input (``lmp -in in.taichigran``), gives the same trajectory."""
     cfg, state = small_box()
     out = lmp_io.run_lammps(state, cfg, 100, workdir=tmp_path)
-    lmp = lmp_io._import_lammps()(cmdargs=["-log", "none", "-screen", "none", "-nocite"])
+    lmp = _import_lammps()(cmdargs=["-log", "none", "-screen", "none", "-nocite"])
     try:
         lmp.file(str(tmp_path / "in.taichigran"))
         assert lmp.get_thermo("step") == lmp_io.wiggle_clock_shift(cfg) + 100
@@ -227,7 +138,8 @@ def test_lammps_loads_without_ld_library_path():
     env = {k: v for k, v in os.environ.items() if k != "LD_LIBRARY_PATH"}
     code = (
         "from taichigran.io import lammps as L\n"
-        "assert L._mpich_library() is not None\n"
+        "from taichigran.io.lammps.run import _mpich_library\n"
+        "assert _mpich_library() is not None\n"
         "print(L.lammps_available(), L.lammps_version())\n"
     )
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=120, env=env)

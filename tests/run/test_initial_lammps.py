@@ -12,7 +12,9 @@ import pytest
 from taichigran.config import Config
 from taichigran.errors import InputError
 from taichigran.io import lammps as lmp_io
+from taichigran.io.dump import read_dump, write_dump
 from taichigran.io.h5md import TrajectoryReader
+from taichigran.io.lammps.run import _import_lammps
 from taichigran.run.initial import load_initial_state
 from taichigran.run.runner import Run
 
@@ -51,7 +53,7 @@ def lammps_bed(tmp_path_factory):
     """60 spheres (d = 126..154 um, 1600 kg/m^3) dropped by LAMMPS into the 0.8 mm box with
     gran/hooke/history walls, 30,000 steps of 1 us: bed.data (write_data) and bed.dump (4 frames)."""
     folder = tmp_path_factory.mktemp("lammps_bed")
-    lmp = lmp_io._import_lammps()(cmdargs=["-log", "none", "-screen", "none", "-nocite"])
+    lmp = _import_lammps()(cmdargs=["-log", "none", "-screen", "none", "-nocite"])
     try:
         lmp.commands_list([
             "units si", "atom_style sphere", "boundary f f f",
@@ -104,7 +106,7 @@ def test_a_bed_written_by_lammps_starts_a_run(lammps_bed, tmp_path):
 
 @needs_lammps
 def test_a_frame_of_a_lammps_dump(lammps_bed):
-    frames = lmp_io.read_dump(lammps_bed / "bed.dump")
+    frames = read_dump(lammps_bed / "bed.dump")
     assert [f["step"] for f in frames] == [0, 10000, 20000, 30000]
     last = load_initial_state(tiny(**{"initial.from": str(lammps_bed / "bed.dump")}))
     np.testing.assert_array_equal(last.position, frames[-1]["position"])
@@ -197,7 +199,7 @@ def test_a_wrong_box_or_missing_diameters_exit_2_in_one_line(tmp_path):
 def test_a_dump_without_diameters_or_a_wrong_density(tmp_path):
     state = _bed()
     frame = {"step": 0, "box": [[0, L], [0, L], [0, L]], "position": state["position"]}
-    lmp_io.write_dump(tmp_path / "nor.dump", [frame])
+    write_dump(tmp_path / "nor.dump", [frame])
     with pytest.raises(InputError, match="nor.dump: dump frame 0 has no radius or diameter column"):
         load_initial_state(tiny(**{"initial.from": str(tmp_path / "nor.dump")}))
     lmp_io.write_data(tmp_path / "heavy.data", dict(state, mass=2 * state["mass"]), tiny(),
