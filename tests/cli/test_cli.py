@@ -196,10 +196,12 @@ def test_blow_up_exits_3_with_one_line(tmp_path, capsys):
 
 def test_presets_and_info(capsys):
     from taichigran.config import presets_dir
+    from taichigran.sweep.spec import is_sweep_file
 
     code, out, _ = run_cli(capsys, "presets")
     assert code == 0
-    names = sorted(f[:-5] for f in os.listdir(presets_dir()) if f.endswith(".toml"))
+    names = sorted(f[:-5] for f in os.listdir(presets_dir())
+                   if f.endswith(".toml") and not is_sweep_file(os.path.join(presets_dir(), f)))
     assert {"quick", "paper-frictionless-A1", "paper-frictionless-A2", "paper-frictionless-A3",
             "paper-friction", "paper-friction-from-dense"} <= set(names)
     for name in names:
