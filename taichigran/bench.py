@@ -76,7 +76,7 @@ def settled_packing(n: int, arch: str = "cpu", threads: int = 0, log=print) -> d
 def tiled(packing: dict, k: int) -> dict:
     """The packing repeated k x k times in x and y, in (z, y, x) cell order as an insertion
     orders its particles (neighbours near each other in memory)."""
-    from .engine.insertion import spatial_order
+    from .model.insertion import spatial_order
 
     x, r, box = packing["position"], packing["radius"], packing["box"]
     parts = [x + np.array([i * box[0], j * box[1], 0.0]) for j in range(k) for i in range(k)]
@@ -94,7 +94,7 @@ def packing_for(n_target: int, base_n: int, arch: str, threads: int, log) -> dic
 
 def field_bytes(sim) -> int:
     """Bytes of the Taichi fields that hold this simulation's particles and cell grid."""
-    from .engine.sizing import bytes_per_particle
+    from .model.sizing import bytes_per_particle
 
     return sim.n * bytes_per_particle(sim.nlist.capacity) + (sim.nlist.n_cells + 1) * 8
 

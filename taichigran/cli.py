@@ -184,7 +184,7 @@ def _cmd_presets(args) -> int:
 
 
 def _cmd_info(args) -> int:
-    from .engine import stability
+    from .model import stability
     from .run.plan import Plan
 
     cfg = _load(args.preset, args.set)

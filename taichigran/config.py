@@ -24,6 +24,7 @@ except ModuleNotFoundError:  # Python 3.10
     import tomli as tomllib
 
 from .errors import InputError
+from .model.shaking import gamma as peak_acceleration
 
 #: default Verlet skin [particle diameters] (neighbor.skin = 0); measured fastest for the paper's beds
 DEFAULT_SKIN = 0.03
@@ -204,9 +205,8 @@ class Config:
 
     @property
     def gamma(self) -> float:
-        """Dimensionless peak acceleration Gamma = A (2 pi f)^2 / g."""
-        g = self.gravity.g if self.gravity.g != 0 else 9.81
-        return self.shaking.amplitude * (2 * math.pi * self.shaking.frequency) ** 2 / g
+        """Dimensionless peak acceleration Gamma = A (2 pi f)^2 / g (:func:`taichigran.model.shaking.gamma`)."""
+        return peak_acceleration(self.shaking.amplitude, self.shaking.frequency, self.gravity.g)
 
     # ---- conversion ---------------------------------------------------------------------
     def to_dict(self) -> dict:
@@ -351,7 +351,7 @@ def _non_negative(where: str, value: float):
 def validate(cfg: Config) -> None:
     """Physical sanity: positive sizes, a box the particles fit in, known enums.
     The time-step stability check needs the contact law and lives in the engine
-    (:func:`taichigran.engine.stability.check_time_step`)."""
+    (:func:`taichigran.model.stability.check_time_step`)."""
     p = cfg.particles
     if p.count < 1:
         raise InputError(f"particles.count must be >= 1, got {p.count}")

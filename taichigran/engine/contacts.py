@@ -19,33 +19,29 @@ import taichi as ti
 vec3 = ti.types.vector(3, ti.f64)
 
 
-@ti.func
-def hooke_history(
-    delta_x,
-    rsq,
-    radsum,
-    v_rel,
-    r_omega,
-    m_eff,
-    kn,
-    kt,
-    gamma_n,
-    gamma_t,
-    xmu,
-    shear,
-    dt,
-    update_history,
-    tangential: ti.template(),
-):
-    """Force on i and the torque vector of one touching contact.
+#: One contact law's coefficients (MODEL.md section 2): kn, kt [N/m] the normal and tangential
+#: springs, gamma_n, gamma_t [1/s] the dashpots (gamma_t = 0 when dampflag = 0), xmu the Coulomb
+#: coefficient. The engine holds two instances, the pair law and the wall law.
+ContactLaw = ti.types.struct(kn=ti.f64, kt=ti.f64, gamma_n=ti.f64, gamma_t=ti.f64, xmu=ti.f64)
 
-    delta_x: x_i - x_j (or x_i - closest wall point) [m] (vec3); rsq = |delta_x|^2 [m^2];
-    radsum: r_i + r_j (r_i for a wall) [m]; v_rel: v_i - v_j (v_i - v_wall) [m/s];
-    r_omega: r_i omega_i + r_j omega_j (r_i omega_i for a wall) [m/s];
-    m_eff [kg]; kn, kt [N/m]; gamma_n, gamma_t [1/s] (gamma_t = 0 for dampflag = 0); xmu;
-    shear: the contact's shear history s [m] (vec3); update_history: 0 during a setup force
-    computation (s is not advanced then, as in LAMMPS); tangential: compile-time switch, False
-    when xmu = 0 (then F_t = 0 exactly and there is no torque).
+
+@ti.func
+def hooke_history(delta_x, rsq, radsum, v_rel, r_omega, m_eff, law, shear, dt, update_history,
+                  tangential: ti.template()):
+    """Force on i and the torque vector of one touching contact (MODEL.md section 2):
+
+    F_n = kn delta n - m_eff gamma_n v_n,  delta = radsum - r (the overlap);
+    s += v_tr dt, s -= (s . n) n,  v_tr = v_t - w x del;
+    F_t = -(kt s + m_eff gamma_t v_tr), capped at Fn_lim = xmu |kn delta - m_eff gamma_n (v_r . n)|
+    (s rescaled with it); tor = (del x F_t) / r.
+
+    delta_x: del = x_i - x_j (or x_i - closest wall point) [m] (vec3); rsq = |del|^2 [m^2];
+    radsum: r_i + r_j (r_i for a wall) [m]; v_rel: v_r = v_i - v_j (v_i - v_wall) [m/s];
+    r_omega: r_i omega_i + r_j omega_j (r_i omega_i for a wall) [m/s]; m_eff [kg];
+    law: the :data:`ContactLaw` (pair or wall); shear: the contact's shear history s [m]
+    (vec3); update_history: 0 during a setup force computation (s is not advanced then, as in
+    LAMMPS); tangential: compile-time switch, False when xmu = 0 (then F_t = 0 exactly and there
+    is no torque).
 
     Returns (F_i [N], tor [N], shear [m]); the caller adds F_i to i (and -F_i to j) and
     subtracts r_i tor from the torque of i (r_j tor from j).
@@ -55,9 +51,10 @@ def hooke_history(
     rinv = r * rsqinv  # 1/r, in parallel with the square root
     # normal component of the relative velocity: v_n = (v_r . n) n
     vnnr = v_rel[0] * delta_x[0] + v_rel[1] * delta_x[1] + v_rel[2] * delta_x[2]
-    # normal force F_n = kn delta n - m_eff gamma_n v_n, written as ccel * delta_x
-    damp = m_eff * gamma_n * vnnr * rsqinv
-    ccel = kn * (radsum - r) * rinv - damp
+    # normal force F_n = kn delta n - m_eff gamma_n v_n, written as ccel * delta_x (n = delta_x / r)
+    damp = m_eff * law.gamma_n * vnnr * rsqinv
+    overlap = radsum - r  # delta
+    ccel = law.kn * overlap * rinv - damp
     force = delta_x * ccel
     tor = vec3(0.0)
     new_shear = shear
@@ -80,16 +77,16 @@ def hooke_history(
         if update_history:  # project onto the tangent plane
             s -= rsht * delta_x
         # F_t = -(kt s + m_eff gamma_t v_tr)  (written (-kt) s - damp_t: the same bits)
-        damp_t = m_eff * gamma_t * v_tr
-        f_t = (-kt) * s - damp_t
+        damp_t = m_eff * law.gamma_t * v_tr
+        f_t = (-law.kt) * s - damp_t
         fs_sq = f_t[0] * f_t[0] + f_t[1] * f_t[1] + f_t[2] * f_t[2]
         # Coulomb limit Fn_lim = xmu |kn delta - m_eff gamma_n (v_r . n)|; |F_t| > Fn_lim is
         # tested on the squares, so that the square root is taken only for sliding contacts
-        fn = xmu * ti.abs(ccel * r)
+        fn = law.xmu * ti.abs(ccel * r)
         if fs_sq > fn * fn:
             fs = ti.sqrt(fs_sq)
             if s_unprojected.dot(s_unprojected) != 0.0:
-                s = (fn / fs) * (s + damp_t / kt) - damp_t / kt
+                s = (fn / fs) * (s + damp_t / law.kt) - damp_t / law.kt
                 f_t *= fn / fs
             else:
                 f_t = vec3(0.0)

@@ -6,25 +6,23 @@ slots). The evaluation is split in two sweeps so that no particle's force is wri
 threads:
 
 1. ``owned_pair_forces`` (owner i): the contacts with the partners j > i. It sums i's side,
-   keeps the shear history in i's slot and *pushes* the force F on i and the torque vector tor
-   (zero when the spheres do not touch) into j's slot of the pair (``shear`` and
-   ``pushed_torque`` there); j's side is -F and -r_j tor.
+   keeps the shear history in i's slot (``nlist.shear_history``) and *pushes* the force F on i
+   and the torque vector tor (zero when the spheres do not touch) into j's slot of the pair
+   (``nlist.pushed_force`` and ``nlist.pushed_torque``); j's side is -F and -r_j tor.
 2. ``complete_force`` (each i): subtracts the contributions pushed to it (in slot order), gravity
    m g along -z, then the six walls, in the order LAMMPS adds them (pairs, gravity, walls).
 """
 
 import taichi as ti
 
-from .contacts import hooke_history
+from .contacts import ContactLaw, hooke_history
 from .container import N_WALLS, wall_separation
 
 vec3 = ti.types.vector(3, ti.f64)
 
-ContactParameters = ti.types.struct(
-    kn=ti.f64, kt=ti.f64, gamma_n=ti.f64, gamma_t=ti.f64, xmu=ti.f64,
-    wall_kn=ti.f64, wall_kt=ti.f64, wall_gamma_n=ti.f64, wall_gamma_t=ti.f64, wall_xmu=ti.f64,
-    g=ti.f64,
-)
+#: The parameters of the force evaluation: the pair and the wall contact laws and gravity g
+#: [m/s^2] (the force m g along -z).
+ForceParameters = ti.types.struct(pair=ContactLaw, wall=ContactLaw, g=ti.f64)
 
 
 @ti.func
@@ -68,17 +66,17 @@ def owned_pair_forces(state: ti.template(), nlist: ti.template(), prm, i, dt, up
             tor = vec3(0.0)
             s = vec3(0.0)
             if touching:
-                fc, tor, s = pair_contact(state, prm, mi, vi, omega_ri, j, delta_x, rsq, radsum, nlist.shear[i, k],
-                                          dt, update_history, tangential)
+                fc, tor, s = pair_contact(state, prm, mi, vi, omega_ri, j, delta_x, rsq, radsum,
+                                          nlist.shear_history[i, k], dt, update_history, tangential)
             tau -= ri * tor
             nlist.pushed_torque[j, nlist.mirror[i, k]] = tor
-            nlist.shear[i, k] = s
+            nlist.shear_history[i, k] = s
         else:
             fc, _, _ = pair_contact(state, prm, mi, vi, omega_ri, j, delta_x, rsq, radsum, vec3(0.0), dt,
                                     update_history, tangential)
             fc = ti.select(touching, fc, vec3(0.0))
         f += fc
-        nlist.shear[j, nlist.mirror[i, k]] = fc
+        nlist.pushed_force[j, nlist.mirror[i, k]] = fc
     state.force[i] = f
     state.torque[i] = tau
 
@@ -92,8 +90,8 @@ def pair_contact(state: ti.template(), prm, mi, vi, omega_ri, j, delta_x, rsq, r
     m_eff = mi * mj / (mi + mj)
     v_rel = vi - state.velocity[j]
     r_omega = omega_ri + state.radius[j] * state.angular_velocity[j]
-    return hooke_history(delta_x, rsq, radsum, v_rel, r_omega, m_eff, prm.kn, prm.kt, prm.gamma_n,
-                         prm.gamma_t, prm.xmu, shear, dt, update_history, tangential)
+    return hooke_history(delta_x, rsq, radsum, v_rel, r_omega, m_eff, prm.pair, shear, dt, update_history,
+                         tangential)
 
 
 @ti.func
@@ -102,7 +100,7 @@ def pushed_pair_forces(state: ti.template(), nlist: ti.template(), i, f, tau, ta
     tau - r_i tor with the F and tor the owner pushed (zero for open contacts)."""
     ri = state.radius[i]
     for k in range(nlist.first_owned[i]):  # the partners j < i
-        f -= nlist.shear[i, k]
+        f -= nlist.pushed_force[i, k]
         if ti.static(tangential):
             tau -= ri * nlist.pushed_torque[i, k]
     return f, tau
@@ -123,11 +121,8 @@ def wall_contact(state: ti.template(), prm, i, k: ti.template(), lo, hi, v_wall,
         if ti.static(tangential):
             if has_bit(state.wall_sheared[i], k):
                 shear = state.wall_shear[i, k]
-        fc, tor, s = hooke_history(
-            delta_x, rsq, ri, state.velocity[i] - v_wall, ri * state.angular_velocity[i],
-            state.mass[i], prm.wall_kn, prm.wall_kt, prm.wall_gamma_n, prm.wall_gamma_t,
-            prm.wall_xmu, shear, dt, update_history, tangential,
-        )
+        fc, tor, s = hooke_history(delta_x, rsq, ri, state.velocity[i] - v_wall, ri * state.angular_velocity[i],
+                                   state.mass[i], prm.wall, shear, dt, update_history, tangential)
     return fc, tor, s, touching
 
 

@@ -2,10 +2,11 @@
 
 Each particle i keeps up to ``capacity`` partners j with |x_i - x_j| < r_i + r_j + skin, in
 its own row of ``partner`` (the pair appears in both rows; ``mirror[i, k]`` is the slot of i in
-the row of its k-th partner). The pair's *owner* is its particle of the lower index: the owner's
-slot holds the contact's shear history in ``shear``; the other slot receives what the owner
-pushes at each force evaluation (the owner's force in ``shear``, the partner's being its
-opposite, and the torque vector in ``pushed_torque``; see :mod:`taichigran.engine.forces`). The
+the row of its k-th partner). The pair's *owner* is its particle of the lower index. One vec3
+per slot serves both ends of the pair, under two names: in the owner's slot it is the contact's
+shear history s [m] (``shear_history``); in the partner's slot, the force F [N] on the owner that
+the owner pushes at each force evaluation (``pushed_force``; the partner's force is -F), next to
+the pushed torque vector (``pushed_torque``; see :mod:`taichigran.engine.forces`). The
 list is rebuilt when a particle has moved more than skin/2 since the last build, relative to the
 container (whose motion moves the whole bed without changing any pair distance). Rows are sorted by partner index: the partners
 j < i come first, the owned ones from ``first_owned[i]`` on, and the contacts are summed in that
@@ -21,9 +22,15 @@ contact), so an owned slot's history is zero exactly when its contact is open.
 import numpy as np
 import taichi as ti
 
-from .sizing import list_capacity  # noqa: F401  (re-exported)
+from ..errors import InputError
 
 vec3 = ti.types.vector(3, ti.f64)
+
+# the entries of NeighborList.flags
+REBUILD_REQUESTED = 0  # 1: rebuild the list before the next force evaluation
+OVERFLOWED = 1  # 1: a row was full (a partner was dropped)
+REBUILDS = 2  # rebuilds done
+ROWS_TO_REBUILD = 3  # particles whose rows the current rebuild builds (n or 0)
 
 
 @ti.data_oriented
@@ -50,10 +57,11 @@ class NeighborList:
         fb = ti.FieldsBuilder()
         self.partner = ti.field(ti.i32)
         self.mirror = ti.field(ti.i32)
-        self.shear = ti.Vector.field(3, ti.f64)
+        self.shear_history = ti.Vector.field(3, ti.f64)  # [m], in the owner's slots (j > i)
+        self.pushed_force = self.shear_history  # [N], in the partner's slots (j < i): the same field
         self.pushed_torque = ti.Vector.field(3, ti.f64)
         fb.dense(ti.ij, (self.n, self.capacity)).place(self.partner, self.mirror)
-        fb.dense(ti.ij, (self.n, self.capacity)).place(self.shear)
+        fb.dense(ti.ij, (self.n, self.capacity)).place(self.shear_history)
         fb.dense(ti.ij, (self.n, self.capacity)).place(self.pushed_torque)
         self.count = ti.field(ti.i32)
         self.first_owned = ti.field(ti.i32)
@@ -66,8 +74,7 @@ class NeighborList:
         self.cell_start = ti.field(ti.i32)
         self.cell_fill = ti.field(ti.i32)
         fb.dense(ti.i, self.n_cells + 1).place(self.cell_start, self.cell_fill)
-        # flags: [0] rebuild requested, [1] overflow seen, [2] rebuilds done, [3] particles to rebuild
-        self.flags = ti.field(ti.i32)
+        self.flags = ti.field(ti.i32)  # indexed REBUILD_REQUESTED, OVERFLOWED, REBUILDS, ROWS_TO_REBUILD
         fb.dense(ti.i, 4).place(self.flags)
         self.ref_offset = ti.field(ti.f64)  # the container's z offset [m] at the last build
         fb.dense(ti.i, 1).place(self.ref_offset)
@@ -76,26 +83,32 @@ class NeighborList:
 
     # ---- Python side ---------------------------------------------------------------------
     def request_rebuild(self) -> None:
-        self.flags[0] = 1
+        self.flags[REBUILD_REQUESTED] = 1
+
+    @property
+    def rebuild_requested(self) -> bool:
+        return bool(self.flags[REBUILD_REQUESTED])
 
     @property
     def overflowed(self) -> bool:
-        return bool(self.flags[1])
+        return bool(self.flags[OVERFLOWED])
 
     @property
     def rebuilds(self) -> int:
-        return int(self.flags[2])
+        return int(self.flags[REBUILDS])
 
     def clear_history(self) -> None:
-        self.shear.fill(0.0)
+        self.shear_history.fill(0.0)
         self.pushed_torque.fill(0.0)
         self.count.fill(0)
         self.request_rebuild()
 
     def to_numpy(self) -> dict:
+        """The list as numpy arrays (the checkpoint's ``neighbors/`` group): partner (N, capacity),
+        shear (N, capacity, 3): the slots' vec3 (shear history or pushed force), count, x_ref, flags."""
         return {
             "partner": self.partner.to_numpy(),
-            "shear": self.shear.to_numpy(),
+            "shear": self.shear_history.to_numpy(),
             "count": self.count.to_numpy(),
             "x_ref": self.x_ref.to_numpy(),
             "flags": self.flags.to_numpy(),
@@ -116,11 +129,45 @@ class NeighborList:
         owned = (arrays["partner"] > ids) & (slots < count[:, None])
         first = np.where(owned.any(axis=1), owned.argmax(axis=1), count)
         self.first_owned.from_numpy(first.astype(np.int32))
-        for name in ("partner", "shear", "count", "x_ref", "flags"):
+        fields = {"partner": self.partner, "shear": self.shear_history, "count": self.count, "x_ref": self.x_ref,
+                  "flags": self.flags}
+        for name, f in fields.items():
             dtype = np.int32 if name in ("partner", "count", "flags") else np.float64
-            getattr(self, name).from_numpy(np.ascontiguousarray(arrays[name], dtype=dtype))
+            f.from_numpy(np.ascontiguousarray(arrays[name], dtype=dtype))
         self._find_all_mirrors()
         self.request_rebuild()  # fresh reference positions and container offset (results do not change)
+
+    def repack_rows(self, arrays: dict, position, radius) -> dict:
+        """:meth:`to_numpy` arrays written with another skin (or list capacity), fitted to this
+        list: the partners within this list's cutoff r_i + r_j + skin keep their slots' history,
+        in order, the others (never touching, so with no history) are dropped; loading them
+        requests a rebuild. Results do not depend on which non-touching pairs are listed, so the
+        continuation stays bitwise the same. position (N,3) [m], radius (N,) [m]."""
+        partner = np.asarray(arrays["partner"], dtype=np.int64)
+        shear = np.asarray(arrays["shear"], dtype=np.float64)
+        count = np.asarray(arrays["count"], dtype=np.int64)
+        if partner.ndim != 2 or partner.shape[0] != self.n or shear.shape[:2] != partner.shape:
+            raise InputError("checkpoint neighbour lists do not match this configuration (particle count differs)")
+        slots = np.arange(partner.shape[1])[None, :]
+        listed = slots < count[:, None]
+        j = np.where(listed, partner, 0)
+        d = position[:, None, :] - position[j]
+        cut = radius[:, None] + radius[j] + self.skin
+        keep = listed & ((d * d).sum(axis=2) < cut * cut)
+        new_count = keep.sum(axis=1)
+        if new_count.max(initial=0) > self.capacity:
+            raise InputError("checkpoint neighbour lists do not fit this configuration's list capacity")
+        order = np.argsort(~keep, axis=1, kind="stable")[:, : self.capacity]
+        out = dict(arrays)
+        out["partner"] = np.take_along_axis(partner, order, axis=1)
+        out["shear"] = np.take_along_axis(shear, order[:, :, None], axis=1)
+        width = out["partner"].shape[1]
+        if width < self.capacity:  # a narrower checkpoint: pad with empty slots
+            pad = self.capacity - width
+            out["partner"] = np.pad(out["partner"], ((0, 0), (0, pad)))
+            out["shear"] = np.pad(out["shear"], ((0, 0), (0, pad), (0, 0)))
+        out["count"] = new_count
+        return out
 
     def destroy(self) -> None:
         if self._tree is not None:
@@ -202,7 +249,7 @@ class NeighborList:
             j = self.partner[i, k]
             if self.within_cutoff(state, i, j):
                 self.partner[i, kept] = j
-                self.shear[i, kept] = self.shear[i, k]
+                self.shear_history[i, kept] = self.shear_history[i, k]
                 kept += 1
         filled = kept
         c0 = self.cell_coords(state.position[i])
@@ -226,7 +273,7 @@ class NeighborList:
     @ti.func
     def _insert_partner(self, i, j, filled):
         """Insert j into the sorted row i of `filled` partners unless it is there (it survived).
-        Returns 1 if it was inserted; sets flags[1] if the row was full."""
+        Returns 1 if it was inserted; sets flags[OVERFLOWED] if the row was full."""
         pos = 0
         while pos < filled and self.partner[i, pos] < j:
             pos += 1
@@ -236,13 +283,13 @@ class NeighborList:
                 q = filled
                 while q > pos:
                     self.partner[i, q] = self.partner[i, q - 1]
-                    self.shear[i, q] = self.shear[i, q - 1]
+                    self.shear_history[i, q] = self.shear_history[i, q - 1]
                     q -= 1
                 self.partner[i, pos] = j
-                self.shear[i, pos] = vec3(0.0)
+                self.shear_history[i, pos] = vec3(0.0)
                 inserted = 1
             else:
-                self.flags[1] = 1
+                self.flags[OVERFLOWED] = 1
         return inserted
 
     @ti.func

@@ -63,7 +63,7 @@ def main(args) -> int:
     """Run a parsed ``render`` or ``sandbox`` command; the exit code (2: bad input, one line)."""
     try:
         if getattr(args, "render_command", "render") == "sandbox":
-            from .sandbox import run_sandbox
+            from ..app.sandbox import run_sandbox
 
             return run_sandbox(args)
         return render_command(args)

@@ -18,6 +18,8 @@ import numpy as np
 
 from ..config import Config
 from ..errors import InputError
+from ..model.insertion import insertion_height
+from ..model.sizing import bytes_per_particle, config_capacity
 from .msd import log_spaced_steps
 from .triggers import At, Never, Periodic, steps_of
 
@@ -145,8 +147,6 @@ class Plan:
         """Estimated memory [bytes]: engine fields, (r)MSD accumulator, one checkpoint copy."""
         cfg = self.cfg
         n = cfg.particles.count
-        from ..engine.sizing import bytes_per_particle, config_capacity
-
         per_particle_engine = bytes_per_particle(config_capacity(cfg))
         engine = n * per_particle_engine
         w, p = len(self.waiting_steps), len(self.per_particle_lag_steps)
@@ -171,8 +171,6 @@ class Plan:
 
 def insertion_height_estimate(cfg: Config) -> float:
     """Height [m] of the insertion region, as the engine computes it (for mean-size spheres)."""
-    from ..engine.insertion import insertion_height
-
     return insertion_height(cfg, np.full(cfg.particles.count, 0.5 * cfg.particles.diameter))
 
 

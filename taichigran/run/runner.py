@@ -208,7 +208,7 @@ class Run:
         """Check everything (schedule, time step, initial.from source, output directory), then
         create the simulation and the directory. Nothing is written or removed before every check
         has passed; InputError names the first problem."""
-        from ..engine import stability
+        from ..model import stability
 
         directory = os.path.abspath(os.fspath(directory))
         if cfg.initial.source:
@@ -374,7 +374,8 @@ class Run:
 
     def _start(self) -> None:
         """Phases insert + settle (or initial.from), start of shaking, the events at step 0."""
-        from ..engine import stability
+        from ..engine import protocol
+        from ..model import stability
         from ..io.h5md import TrajectoryWriter
 
         cfg, sim, plan = self.cfg, self.sim, self.plan
@@ -389,7 +390,7 @@ class Run:
         if self._initial is None:
             self.progress.start("insert", total=None)
             t0 = time.monotonic()
-            sim.insert_particles()
+            protocol.insert_particles(sim)
             self.log(f"insert: {sim.n} particles placed in {time.monotonic() - t0:.2f} s")
             if self._signal is not None:
                 raise KeyboardInterrupt
@@ -401,14 +402,14 @@ class Run:
                 if self._signal is not None:
                     raise KeyboardInterrupt  # no consistent state to checkpoint before shaking
 
-            t_settle = sim.settle(progress=on_settle)
+            t_settle = protocol.settle(sim, progress=on_settle)
             self.log(f"settle: at rest after {t_settle:.4g} s simulated ({time.monotonic() - t0:.1f} s wall)")
         else:
             s = self._initial
             sim.set_state(position=s.position, velocity=s.velocity, angular_velocity=s.angular_velocity,
                           radius=s.radius, orientation=s.orientation)
             self.log(f"initial.from: {s.description}")
-        sim.start_shaking()
+        protocol.start_shaking(sim)
         radius = sim.get_state()["radius"]
         self.writer = TrajectoryWriter(
             self.trajectory_path, radius=radius, mass=sim.get_state()["mass"], config=cfg,

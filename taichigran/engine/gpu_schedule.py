@@ -1,0 +1,61 @@
+"""The per-step schedule: two kernel launches per time step (the GPU's, and the CPU's while
+``force_hooks`` are set).
+
+``kick_drift`` (kicks, drift, rotations: one parallel loop) and ``forces`` (clock and walls,
+a requested rebuild, then the two force sweeps as two parallel loops), with the
+:class:`~taichigran.engine.step.StepOperations` the CPU workers run as well. ``forces`` with
+update_history = 0 and advance = 0 is also the setup force evaluation of both schedules (as
+LAMMPS' setup: the histories are not advanced).
+"""
+
+import taichi as ti
+
+from .integrator import rotate
+from .neighbors import REBUILD_REQUESTED
+
+
+@ti.data_oriented
+class PerStepSchedule:
+    """The per-step kernels over the operations ``ops`` (a StepOperations)."""
+
+    def __init__(self, ops):
+        self.ops = ops
+        self.n = ops.n
+
+    def run(self, n_steps: int, pt: bool, wt: bool, hooks, sim) -> None:
+        """n_steps steps and the final half kick; pt, wt: pair and wall friction on; hooks: the
+        force hooks, each called as hook(sim) after every force evaluation."""
+        self.store_kick_factors()  # from the radii and masses of now
+        for k in range(n_steps):
+            self.kick_drift(1 if k else 0)
+            self.forces(1, 1, pt, wt)
+            for hook in hooks:
+                hook(sim)
+        self.final_kick()
+
+    @ti.kernel
+    def kick_drift(self, finish_previous: ti.i32):
+        for i in range(self.n):
+            if self.ops.kick_drift_particle(i, finish_previous, self.ops.wall_lo[None][2]):
+                self.ops.nlist.flags[REBUILD_REQUESTED] = 1
+            rotate(self.ops.state, i, self.ops.dt[None])
+
+    @ti.kernel
+    def forces(self, update_history: ti.i32, advance: ti.i32, pt: ti.template(), wt: ti.template()):
+        self.ops.advance_clock(advance)
+        self.ops.rebuild_if_requested()
+        for i in range(self.n):
+            self.ops.owned_forces_particle(i, update_history, pt)
+        for i in range(self.n):
+            self.ops.complete_force_particle(i, self.ops.wall_lo[None], self.ops.wall_hi[None],
+                                             self.ops.wall_velocity[None], update_history, pt, wt)
+
+    @ti.kernel
+    def store_kick_factors(self):
+        for i in range(self.n):
+            self.ops.store_kick_factors_particle(i)
+
+    @ti.kernel
+    def final_kick(self):
+        for i in range(self.n):
+            self.ops.final_kick_particle(i)

@@ -1,0 +1,144 @@
+"""The operations of one velocity-Verlet time step on one particle, and the fields they read.
+
+Both schedules (:mod:`~taichigran.engine.cpu_schedule`, :mod:`~taichigran.engine.gpu_schedule`)
+run the same operations in the same order (MODEL.md section 4), so they give identical results:
+
+1. kick-drift: (final half kick of the previous step,) half kick, drift, the rebuild check;
+   then the rotation accumulators (:func:`~taichigran.engine.integrator.rotate`);
+2. forces at the wall positions of t + dt (after a requested neighbour-list rebuild), in two
+   sweeps (:mod:`~taichigran.engine.forces`): the pair contacts each owner evaluates, then per
+   particle the shares pushed to it, gravity and the walls;
+3. after the last step, the final half kick.
+"""
+
+import taichi as ti
+
+from .forces import ForceParameters, complete_force, owned_pair_forces
+from .integrator import drift, half_kick, store_kick_factors
+from .neighbors import REBUILD_REQUESTED, REBUILDS, ROWS_TO_REBUILD
+
+vec3 = ti.types.vector(3, ti.f64)
+
+
+@ti.data_oriented
+class StepOperations:
+    """The per-particle step operations of n particles in a box of size ``box`` [m] (3,), and the
+    fields they share:
+
+    - ``prm``: the :data:`~taichigran.engine.forces.ForceParameters` (pair and wall contact law, g);
+    - ``dt`` [s]; ``lid_height`` [m] (the top wall's height above the floor, without w);
+    - ``shaking``: 1 once the shaking clock runs (before, the container stands still at w = 0);
+    - ``shaking_steps``: the steps on the shaking clock at the coming force evaluation;
+    - ``wall_lo``, ``wall_hi``: the lower and upper corners of the container [m] and
+      ``wall_velocity`` its velocity (0, 0, w') [m/s], at that force evaluation.
+    """
+
+    def __init__(self, n, box, state, nlist, motion):
+        self.n = n
+        self.box = box
+        self.state = state
+        self.nlist = nlist
+        self.motion = motion
+        self.prm = ForceParameters.field(shape=())
+        self.wall_lo = ti.Vector.field(3, ti.f64, shape=())
+        self.wall_hi = ti.Vector.field(3, ti.f64, shape=())
+        self.wall_velocity = ti.Vector.field(3, ti.f64, shape=())
+        self.dt = ti.field(ti.f64, shape=())
+        self.lid_height = ti.field(ti.f64, shape=())
+        self.shaking = ti.field(ti.i32, shape=())
+        self.shaking_steps = ti.field(ti.i64, shape=())
+
+    def reset(self) -> None:
+        """Zero the container state (a pooled engine taken over by a new Simulation)."""
+        for f in (self.wall_lo, self.wall_hi, self.wall_velocity, self.shaking_steps):
+            f.fill(0)
+
+    # ---- the container ----------------------------------------------------------------------
+    @ti.func
+    def container(self, steps):
+        """Wall corners lo, hi [m] and the container velocity [m/s] (vec3 each) after `steps`
+        steps on the shaking clock: lo = (0, 0, w), hi = (Lx, Ly, H + w), v = (0, 0, w'),
+        w = w(steps dt) (0 before shaking)."""
+        w = 0.0
+        wv = 0.0
+        if self.shaking[None] > 0:
+            t = ti.cast(steps, ti.f64) * self.dt[None]
+            w = self.motion.offset(t)
+            wv = self.motion.velocity(t)
+        return vec3(0.0, 0.0, w), vec3(self.box[0], self.box[1], self.lid_height[None] + w), vec3(0.0, 0.0, wv)
+
+    @ti.func
+    def advance_clock(self, advance):
+        """Shaking clock and wall positions/velocity at the time of the coming force evaluation;
+        the rows to rebuild (all, when a rebuild was requested)."""
+        if advance and self.shaking[None] > 0:
+            self.shaking_steps[None] += 1
+        self.wall_lo[None], self.wall_hi[None], self.wall_velocity[None] = self.container(self.shaking_steps[None])
+        self.nlist.flags[ROWS_TO_REBUILD] = self.n if self.nlist.flags[REBUILD_REQUESTED] else 0
+
+    # ---- the neighbour list -----------------------------------------------------------------
+    @ti.func
+    def rebuild_if_requested(self):
+        """Parallel-schedule rebuild: serial binning, then the rows in parallel (both loops run
+        zero times unless a rebuild was requested)."""
+        ti.loop_config(serialize=True)
+        for _ in range(self.nlist.flags[REBUILD_REQUESTED]):
+            self.nlist.bin_particles(self.state)
+        for i in range(self.nlist.flags[ROWS_TO_REBUILD]):
+            self.nlist.rebuild_particle(self.state, i)
+        for i in range(self.nlist.flags[ROWS_TO_REBUILD]):
+            self.nlist.find_mirrors(i)
+        if self.nlist.flags[REBUILD_REQUESTED]:
+            self.finish_rebuild(self.wall_lo[None][2])
+
+    @ti.func
+    def finish_rebuild(self, offset):
+        """Close a rebuild; offset: the container's z offset [m] now."""
+        self.nlist.flags[REBUILD_REQUESTED] = 0
+        self.nlist.flags[REBUILDS] = self.nlist.flags[REBUILDS] + 1
+        self.nlist.ref_offset[0] = offset
+
+    # ---- per particle -------------------------------------------------------------------------
+    @ti.func
+    def store_kick_factors_particle(self, i):
+        """state.kick[i] = ((dt/2) / m_i, (dt/2) / I_i), from the radius and mass of now."""
+        store_kick_factors(self.state, i, 0.5 * self.dt[None])
+
+    @ti.func
+    def final_kick_particle(self, i):
+        """The half kick that ends a step call: v += dt/2 F/m, omega += dt/2 tau/I."""
+        half_kick(self.state, i)
+
+    @ti.func
+    def kick_drift_particle(self, i, finish_previous, offset):
+        """(The previous step's final half kick,) half kick and drift x += dt v of particle i;
+        offset: the container's z offset [m] now. Returns 1 when it moved too far for the list."""
+        if finish_previous:
+            half_kick(self.state, i)
+        half_kick(self.state, i)
+        drift(self.state, i, self.dt[None])
+        return self.nlist.moved_too_far(self.state, i, offset)
+
+    @ti.func
+    def owned_forces_particle(self, i, update_history, pt: ti.template()):
+        """Sweep 1 of particle i: its owned pair contacts (pt: pair friction on)."""
+        owned_pair_forces(self.state, self.nlist, self.prm[None], i, self.dt[None], update_history, pt)
+
+    @ti.func
+    def complete_force_particle(self, i, lo, hi, v_wall, update_history, pt: ti.template(), wt: ti.template()):
+        """Sweep 2 of particle i: the pushed pair forces, gravity, the walls at lo, hi [m] moving
+        at v_wall [m/s] (wt: wall friction on)."""
+        complete_force(self.state, self.nlist, self.prm[None], i, lo, hi, v_wall, self.dt[None],
+                       update_history, pt, wt)
+
+    @ti.func
+    def finish_particle(self, i, lo, hi, v_wall, last, pt: ti.template(), wt: ti.template()):
+        """Sweep 2 of particle i, then the final half kick (last step) or the kicks and drift of
+        the next step; returns 1 when it moved too far for the list."""
+        self.complete_force_particle(i, lo, hi, v_wall, 1, pt, wt)
+        moved = 0
+        if last:
+            self.final_kick_particle(i)
+        else:
+            moved = self.kick_drift_particle(i, 1, lo[2])
+        return moved

@@ -1,0 +1,8 @@
+"""The model in plain Python and numpy (no Taichi): the formulas of MODEL.md that the engine,
+the run planner and the command line share.
+
+- :mod:`~taichigran.model.shaking`: the container motion w(t), w'(t) and Gamma;
+- :mod:`~taichigran.model.stability`: the stable time step of the contact springs;
+- :mod:`~taichigran.model.sizing`: the sizes of the engine's arrays (partner slots, bytes);
+- :mod:`~taichigran.model.insertion`: particle sizes and random non-overlapping insertion.
+"""
