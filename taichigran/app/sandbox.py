@@ -3,8 +3,8 @@
     taichigran sandbox presets/quick.toml            (or: python apps/sandbox.py presets/quick.toml)
 
 The spheres are inserted, sediment, and the box starts shaking once the bed is at rest (the
-criterion of :meth:`Simulation.settle <taichigran.engine.simulation.Simulation.settle>`), or
-at once with S. Keys:
+criterion of :func:`taichigran.engine.protocol.at_rest`, checked after every redraw's steps), or
+at once with S: the protocol of :mod:`taichigran.engine.protocol`, run live. Keys:
 
 =========  ==================================================================
 Space      pause / resume             N      one redraw's worth of steps (paused)
@@ -23,18 +23,19 @@ Needs a display (or Xvfb) and a Vulkan device; without a display it says so and 
 
 from __future__ import annotations
 
-import math
 import os
 import sys
 import time
 
 import numpy as np
 
+from ..engine import protocol
 from ..errors import InputError, SimulationError
-from .camera import fit_camera
-from .colors import COLOR_MODES, color_values, colormap, value_range
-from .frames import Frame
-from .scene import CutPlane, Scene
+from ..model.shaking import gamma as peak_acceleration
+from ..render.camera import fit_camera
+from ..render.colors import COLOR_MODES, color_values, colormap, value_range
+from ..render.frames import Frame
+from ..render.scene import CutPlane, Scene
 
 CUTS = ("none", "y", "x", "z")  # cut planes at mid-box, removing the side that faces the default camera
 PANEL_WIDTH = 0.27  # fraction of the window
@@ -50,7 +51,7 @@ def has_display() -> bool:
 def run_sandbox(args) -> int:
     """``taichigran sandbox PRESET``: open the window and run until it is closed."""
     from ..config import load_preset, parse_override
-    from .compose import parse_size
+    from ..render.compose import parse_size
 
     overrides = dict(parse_override(text) for text in (args.set or ()))
     cfg = load_preset(args.preset, overrides=overrides)
@@ -58,7 +59,7 @@ def run_sandbox(args) -> int:
     if not has_display():
         raise InputError("no display found (DISPLAY is not set): the sandbox needs a screen or a virtual one "
                          "(Xvfb); to make images and videos without a display, use: taichigran render RUN_DIR")
-    from .ggui import vulkan_available
+    from ..render.ggui import vulkan_available
 
     ok, reason = vulkan_available(cfg.run.arch)
     if not ok:
@@ -102,20 +103,17 @@ class Sandbox:
         if self.sim is not None:
             self.sim.close()
         self.sim = Simulation(self.cfg0)
-        self.sim.insert_particles()
+        protocol.insert_particles(self.sim)
         self.phase = "settling"
         self.reference = None
         self.rate = 0.0
         c = self.cfg0
-        g = abs(c.gravity.g)
-        self.t_fall = math.sqrt(2.0 * self.sim.lid_height / g) if g > 0 else 0.0
-        self.ke_rest = c.settle.ke_threshold * c.particle_mass * max(g, 1e-30) * c.particles.diameter
         self.amplitude, self.frequency = c.shaking.amplitude, c.shaking.frequency
         self.xmu, self.wall_xmu = c.contact.xmu, c.wall.xmu
 
     def start_shaking(self):
         try:
-            self.sim.start_shaking()
+            protocol.start_shaking(self.sim)
         except SimulationError as exc:
             self.message = str(exc)
             self.log(f"cannot start shaking: {exc}")
@@ -139,10 +137,9 @@ class Sandbox:
         if not self.fixed_steps:  # step at least as long as a redraw takes, and at least 1/30 s
             target = max(1 / 30, self.draw_time)
             self.steps = int(min(max(self.steps * min(max(target / max(elapsed, 1e-9), 0.5), 2.0), 1), 200000))
-        if self.phase == "settling" and self.sim.time >= self.t_fall:
-            if sum(self.sim.kinetic_energy()) / self.sim.n < self.ke_rest:
-                self.log(f"settled after {self.sim.time:.4g} s")
-                self.start_shaking()
+        if self.phase == "settling" and protocol.at_rest(self.sim):
+            self.log(f"settled after {self.sim.time:.4g} s")
+            self.start_shaking()
 
     def frame(self) -> Frame:
         """The current state as a render Frame."""
@@ -160,8 +157,8 @@ class Sandbox:
 
     @property
     def gamma(self) -> float:
-        g = abs(self.cfg0.gravity.g) or 9.81
-        return self.amplitude * (2 * math.pi * self.frequency) ** 2 / g
+        """Gamma of the slider values."""
+        return peak_acceleration(self.amplitude, self.frequency, self.cfg0.gravity.g)
 
     # ---- actions ---------------------------------------------------------------------------------
     def key(self, key: str):
@@ -284,7 +281,7 @@ class Sandbox:
         import taichi as ti
 
         from ..engine.runtime import init_taichi
-        from .ggui import calibrate_radius, draw_scene, imgui_directory
+        from ..render.ggui import calibrate_radius, draw_scene, imgui_directory
 
         init_taichi(self.cfg0.run.arch, self.cfg0.run.threads)
         self.reset()

@@ -26,8 +26,8 @@ class Engine:
     (the :class:`~taichigran.engine.neighbors.NeighborList` arguments) and a container motion
     (None: a :class:`~taichigran.engine.container.SinusoidalShaking`, set by the Simulation).
 
-    state, nlist, motion; ops (the step operations and their fields); workers (the CPU
-    schedule); per_step (the per-step kernels); diagnostics.
+    state, nlist, motion; ops (the step operations and their fields); worker_schedule (the CPU
+    schedule); per_step_schedule (the per-step kernels); diagnostics.
     """
 
     def __init__(self, n, box, grid, motion):
@@ -37,8 +37,8 @@ class Engine:
         self.nlist = NeighborList(n, **grid)
         self.motion = motion if motion is not None else SinusoidalShaking(0.0, 0.0, 0.0)
         self.ops = StepOperations(n, box, self.state, self.nlist, self.motion)
-        self.workers = WorkerSchedule(self.ops)
-        self.per_step = PerStepSchedule(self.ops)
+        self.worker_schedule = WorkerSchedule(self.ops)
+        self.per_step_schedule = PerStepSchedule(self.ops)
         self.diagnostics = Diagnostics(self.ops)
         self.key = None
 
@@ -52,7 +52,7 @@ class Engine:
         self.diagnostics.reset()
         self.nlist.flags.fill(0)
         self.nlist.clear_history()
-        self.workers.reset()
+        self.worker_schedule.reset()
 
 
 def acquire(n, box, grid, motion) -> Engine:

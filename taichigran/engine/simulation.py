@@ -176,19 +176,19 @@ class Simulation:
         self._ops.shaking_steps[None] = self.shaking_steps
         pt, wt = self._pair_tangential, self._wall_tangential
         if not self._forces_valid:
-            e.per_step.forces(0, 0, pt, wt)
+            e.per_step_schedule.forces(0, 0, pt, wt)
             for hook in self.force_hooks:
                 hook(self)
             self._forces_valid = True
         if self.workers and not self.force_hooks:
             self.workers = min(int(self.workers), MAX_WORKERS)
-            if not e.workers.run(n, self.workers, pt, wt):
+            if not e.worker_schedule.run(n, self.workers, pt, wt):
                 warnings.warn(f"taichigran: {self.workers} CPU workers could not run at once; "
                               "continuing with one", RuntimeWarning, stacklevel=2)
                 self.workers = 1
-                e.workers.run(n, 1, pt, wt)
+                e.worker_schedule.run(n, 1, pt, wt)
         else:
-            e.per_step.run(n, pt, wt, self.force_hooks, self)
+            e.per_step_schedule.run(n, pt, wt, self.force_hooks, self)
         self.step_count += n
         if self.shaking:
             self.shaking_steps += n

@@ -14,7 +14,6 @@ angular velocities and radii are kept; contact histories start empty (as with LA
 
 from __future__ import annotations
 
-import math
 import os
 from dataclasses import dataclass
 
@@ -22,6 +21,7 @@ import numpy as np
 
 from ..config import Config
 from ..errors import InputError
+from ..model import shaking
 
 
 @dataclass
@@ -118,7 +118,7 @@ def load_initial_state(cfg: Config) -> InitialState:
     vel = np.array(state["velocity"], dtype=np.float64)
     pos[:, 2] -= w_src
     sh = cfg.shaking
-    wv_new = sh.amplitude * 2 * math.pi * sh.frequency * math.cos(sh.phase)
+    wv_new = shaking.velocity(sh.amplitude, sh.frequency, sh.phase, 0.0)
     vel[:, 2] += wv_new - wv_src
     box = np.asarray(cfg.box.size, dtype=np.float64)
     outside = np.nonzero(np.any((pos < 0) | (pos > box[None, :]), axis=1))[0]
@@ -145,4 +145,4 @@ def _container_velocity(tr, step: int, src_cfg: Config, t: float) -> float:
     except InputError:
         pass
     sh = src_cfg.shaking
-    return sh.amplitude * 2 * math.pi * sh.frequency * math.cos(2 * math.pi * sh.frequency * t + sh.phase)
+    return shaking.velocity(sh.amplitude, sh.frequency, sh.phase, t)

@@ -5,6 +5,8 @@ import pytest
 import taichi as ti
 
 from taichigran import Simulation
+from taichigran.engine.container import ContainerMotion
+from taichigran.errors import InputError
 from support.engine_cases import small_config, sphere_mass
 
 
@@ -36,15 +38,11 @@ def test_a_force_hook_adds_a_per_particle_force():
 
 
 @ti.data_oriented
-class Jump:
+class Jump(ContainerMotion):
     """A container that moves at constant speed u along z (w = u t)."""
 
     def __init__(self, u):
         self.u = u
-        self.amplitude, self.frequency, self.phase = 0.0, 0.0, 0.0
-
-    def set(self, amplitude, frequency, phase):
-        pass
 
     @ti.func
     def offset(self, t):
@@ -77,3 +75,15 @@ def test_a_custom_container_motion_drives_the_walls():
     assert s["velocity"][0, 2] == pytest.approx(u, rel=1e-3)
     lo, _ = sim.container_bounds()
     assert s["position"][0, 2] - lo[2] == pytest.approx(z_eq, rel=1e-3)
+
+
+def test_a_motion_must_be_a_container_motion():
+    class Offsets:  # the two Taichi functions alone do not say what the engine needs
+        def offset(self, t):
+            return 0.0
+
+        def velocity(self, t):
+            return 0.0
+
+    with pytest.raises(InputError, match="ContainerMotion"):
+        Simulation(small_config(), motion=Offsets())

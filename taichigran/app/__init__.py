@@ -1,0 +1,2 @@
+"""Applications built on the engine and the renderers: the interactive sandbox
+(:mod:`~taichigran.app.sandbox`)."""
