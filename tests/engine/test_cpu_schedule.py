@@ -11,8 +11,8 @@ from support.engine_cases import frictional_pile, trajectory
 
 
 def test_more_workers_than_threads_fall_back_to_one():
+    ref = trajectory(frictional_pile(), [2000])  # (Taichi is initialized from here on)
     threads = ti.lang.impl.current_cfg().cpu_max_num_threads
-    ref = trajectory(frictional_pile(), [2000])
     sim = frictional_pile()
     sim.workers = threads + 1  # they cannot all run at once: no work is done, then one worker does it
     with pytest.warns(RuntimeWarning, match="could not run at once"):
