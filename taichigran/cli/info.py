@@ -16,7 +16,7 @@ def add_arguments(p) -> None:
 
 def run(args) -> int:
     """Exit 2 (after printing everything) when the time step is unstable."""
-    from ..engine import stability
+    from ..model import stability
     from ..run.plan import Plan
 
     cfg = load_preset_with_overrides(args.preset, args.set)

@@ -18,6 +18,6 @@ def add_arguments(p) -> None:
 
 
 def run(args) -> int:
-    from ..render.sandbox import run_sandbox  # the sandbox application (taichigran.app.sandbox after the split)
+    from ..app.sandbox import run_sandbox
 
     return run_sandbox(args)
