@@ -44,9 +44,11 @@ def bench_config(n: int, box_xy: float, box_z: float, xmu: float = 0.0, **run) -
     return Config().replace(over)
 
 
-def settled_packing(n: int, arch: str = "cpu", threads: int = 0, log=print) -> dict:
+def settled_packing(n: int, arch: str = "cpu", threads: int = 0, log=print, progress=None) -> dict:
     """A settled frictionless packing of n spheres in a cube scaled from the paper's
-    (L = 4 mm (n / 20000)^(1/3)); computed once, then loaded from the cache."""
+    (L = 4 mm (n / 20000)^(1/3)); computed once, then loaded from the cache. ``progress``: a
+    :class:`taichigran.run.progress.Progress` that shows the settling (simulated time against
+    settle.max_time, with its ETA), as a run's does."""
     side = PAPER_BOX * (n / PAPER_N) ** (1.0 / 3.0)
     path = os.path.join(cache_dir(), f"bench-packing-{n}.npz")
     if os.path.exists(path):
@@ -60,7 +62,13 @@ def settled_packing(n: int, arch: str = "cpu", threads: int = 0, log=print) -> d
     t0 = time.perf_counter()
     sim = Simulation(cfg)
     sim.insert_particles()
-    t_settle = sim.settle()
+    if progress is not None:
+        progress.start("settle", total=cfg.settle.max_time)
+    try:
+        t_settle = sim.settle(progress=None if progress is None else (lambda t, ke: progress.update(t, t)))
+    finally:
+        if progress is not None:
+            progress.stop()
     s = sim.get_state()
     out = {"position": s["position"], "radius": s["radius"], "box": np.array([side, side, side])}
     np.savez(path + ".tmp.npz", **out)
@@ -82,9 +90,10 @@ def tiled(packing: dict, k: int) -> dict:
     return {"position": x[order], "radius": r[order], "box": np.array([k * box[0], k * box[1], box[2]])}
 
 
-def packing_for(n_target: int, base_n: int, arch: str, threads: int, log) -> dict:
-    """A settled packing of about n_target spheres: the base packing tiled k x k."""
-    base = settled_packing(base_n, arch, threads, log)
+def packing_for(n_target: int, base_n: int, arch: str, threads: int, log, progress=None) -> dict:
+    """A settled packing of about n_target spheres: the base packing tiled k x k (``progress``:
+    of :func:`settled_packing`)."""
+    base = settled_packing(base_n, arch, threads, log, progress)
     k = max(1, int(round(math.sqrt(n_target / base_n))))
     return tiled(base, k)  # k = 1: the base packing, reordered
 
@@ -198,12 +207,12 @@ def run_cases(packing: dict, xmus, steps: int, warmup: int, rounds: int, arch: s
     return rows
 
 
-def run_scaling(sizes, steps: int, warmup: int, arch: str, threads: int, log) -> list[dict]:
+def run_scaling(sizes, steps: int, warmup: int, arch: str, threads: int, log, progress=None) -> list[dict]:
     """xmu = 0 on packings of about each N in ``sizes`` (tiled beyond 20000), with fewer steps for
     larger N (``steps`` x 20000 / N / 4, at least 50), each with the process' peak RSS after it."""
     out = []
     for n in sizes:
-        pk = packing_for(n, min(n, PAPER_N), arch, threads, log)
+        pk = packing_for(n, min(n, PAPER_N), arch, threads, log, progress)
         res = time_engine(pk, 0.0, max(50, steps * PAPER_N // max(n, 1) // 4), max(1, warmup // 4), arch, threads,
                           keep_state=False)
         del pk

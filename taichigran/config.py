@@ -445,6 +445,26 @@ def load_preset(path: str | os.PathLike, overrides: dict | None = None) -> Confi
     return cfg
 
 
+#: the times of ``output`` that must lie within ``shaking.duration`` (the MSD waiting times) or are
+#: only useful there (the per-particle lags)
+TIMES_WITHIN_DURATION = ("output.msd_waiting_times", "output.msd_per_particle_lags")
+
+
+def drop_times_beyond_duration(cfg: Config, keep=()) -> tuple[Config, dict]:
+    """``cfg`` without the values of :data:`TIMES_WITHIN_DURATION` beyond ``shaking.duration``
+    (a preset shortened on the command line), except in the keys of ``keep`` (those the user set:
+    the run's plan rejects them). Returns (config, {key: [dropped values]})."""
+    limit = cfg.shaking.duration * (1 + 1e-12)
+    overrides, dropped = {}, {}
+    for key in TIMES_WITHIN_DURATION:
+        values = list(cfg.get(key))
+        if key in keep or all(v <= limit for v in values):
+            continue
+        overrides[key] = [v for v in values if v <= limit]
+        dropped[key] = [v for v in values if v > limit]
+    return (cfg.replace(overrides) if overrides else cfg), dropped
+
+
 def config_from_toml(text: str, source: str) -> Config:
     """Parse and validate a TOML document (a preset, a run's ``config.toml``, the config stored in a
     trajectory or checkpoint) into a :class:`Config`. ``source`` names where the text came from in

@@ -93,6 +93,11 @@ def family(index: int) -> tuple:
     return FAMILIES[index % len(FAMILIES)], FAMILY_COLORS[index % len(FAMILY_COLORS)]
 
 
+def legend(ax, **kwargs):
+    """The legend of the labelled artists on ``ax``, None when it has none (matplotlib would warn)."""
+    return ax.legend(**kwargs) if ax.get_legend_handles_labels()[0] else None
+
+
 def positive(x, y):
     """The points of (x, y) with both finite and positive (for log axes)."""
     x, y = np.asarray(x, float), np.asarray(y, float)

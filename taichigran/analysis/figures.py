@@ -22,6 +22,7 @@ from .figure_style import (
     add_guides,
     draw_field_panel,
     family,
+    legend,
     new_figure,
     positive,
     save,
@@ -168,7 +169,9 @@ def figure_packing_fraction(groups, stem: str) -> list:
             ax.set_ylabel(r"packing fraction $\phi$")
         ax_a.set_title("(a) centres' bounding box (paper)", loc="left")
         ax_b.set_title("(b) the three definitions", loc="left")
-        ax_a.legend(loc="lower right")
+        legend(ax_a, loc="lower right")
+        if not ax_a.lines:  # e.g. a one-layer bed: the centres' box has no volume
+            ax_a.text(0.5, 0.5, "undefined (see summary.json)", transform=ax_a.transAxes, ha="center", color="0.4")
         from matplotlib.lines import Line2D
 
         handles = [Line2D([], [], color="0.2", ls=DEFINITION_STYLES[d], label=DEFINITION_LABELS[d]) for d in DEFINITION_STYLES]
@@ -190,7 +193,7 @@ def figure_profile(profiles, stem: str) -> list:
         ax.set_xlabel(r"local solid fraction $\phi(z)$")
         ax.set_ylabel(r"height above the floor $z/d$")
         ax.set_xlim(left=0)
-        ax.legend(loc="upper right")
+        legend(ax, loc="upper right")
         return save(fig, stem)
 
 

@@ -17,7 +17,7 @@ from ..errors import InputError
 from ..model.msd import MSDResults
 from .data import RunData
 from .msd import msd_from_frames
-from .packing import PackingFraction
+from .packing import UNDEFINED_REASONS, PackingFraction
 
 #: the packing-fraction definitions of ``/observables/packing_fraction_*``
 DEFINITIONS = ("centers", "surfaces", "bulk")
@@ -73,7 +73,8 @@ class RunParameters:
 class LoadedRun:
     """One run as the report uses it: ``phi`` maps a definition (:data:`DEFINITIONS`) to
     (time (T,) [s], value (T,)); ``msd`` the (r)MSD (on the fly, else from the frames) or None;
-    ``diameter`` [m] the mean particle diameter; ``notes`` what was computed in place of what."""
+    ``diameter`` [m] the mean particle diameter; ``notes`` what was computed in place of what;
+    ``undefined`` maps a definition without a finite value to the reason (a one-layer bed)."""
 
     data: RunData
     label: str
@@ -83,6 +84,7 @@ class LoadedRun:
     phi: dict = field(default_factory=dict)
     msd: MSDResults | None = None
     notes: list = field(default_factory=list)
+    undefined: dict = field(default_factory=dict)
 
 
 @dataclass(eq=False)
@@ -128,20 +130,22 @@ def load_run(path, frame_fallback: bool = True) -> LoadedRun:
         run.diameter = 2.0 * float(np.mean(data.radius))
     elif cfg is not None:
         run.diameter = cfg.particles.diameter
-    for d in DEFINITIONS:
-        series = data.observable(f"packing_fraction_{d}")
-        if series is not None:
-            t, v = np.asarray(series.time, float), np.asarray(series.value, float).reshape(-1)
-            ok = np.isfinite(t) & (t >= 0) & np.isfinite(v)
-            if ok.sum() >= 1:
-                run.phi[d] = (t[ok], v[ok])
-    if not run.phi and data.has_frames:
+    recorded = {d: data.observable(f"packing_fraction_{d}") for d in DEFINITIONS}
+    recorded = {d: (s.time, s.value) for d, s in recorded.items() if s is not None}
+    if not recorded and data.has_frames:
         fr = data.frames(fields=())
         pf = PackingFraction().compute(fr.position, fr.radius, fr.box)
-        ok = np.isfinite(fr.time) & (fr.time >= 0)
-        for d in DEFINITIONS:
-            run.phi[d] = (fr.time[ok], np.atleast_1d(getattr(pf, d))[ok])
+        recorded = {d: (fr.time, getattr(pf, d)) for d in DEFINITIONS}
         run.notes.append("packing fractions computed from the frames (no /observables/packing_fraction_*)")
+    for d, (time, value) in recorded.items():
+        t, v = np.asarray(time, float), np.atleast_1d(np.asarray(value, float)).reshape(-1)
+        shaking = np.isfinite(t) & (t >= 0)
+        ok = shaking & np.isfinite(v)
+        if ok.sum() >= 1:
+            run.phi[d] = (t[ok], v[ok])
+        elif shaking.any():
+            run.undefined[d] = UNDEFINED_REASONS[d]
+            run.notes.append(f"packing fraction ({d}) undefined: {UNDEFINED_REASONS[d]}")
     msd = data.msd
     if msd is not None and msd.translational is not None and np.any(np.isfinite(msd.translational)):
         run.msd = msd

@@ -35,12 +35,28 @@ def _frames_and_radius(position, radius):
     return pos, r, single
 
 
+#: why a packing fraction is NaN, by definition (the centres' box of a bed one layer deep, or of
+#: a single sphere, has no volume; a bed without a bulk has no plateau)
+UNDEFINED_REASONS = {
+    "centers": "the centres' bounding box has no volume (the centres lie in one plane: a one-layer bed)",
+    "surfaces": "the surfaces' bounding box has no volume",
+    "bulk": "the solid-fraction profile has no bulk plateau (a bed too shallow)",
+}
+
+
+def _solid_over_box(solid: float, extent) -> np.ndarray:
+    """solid volume / prod(extent) per frame; NaN where the box has no volume
+    (:data:`UNDEFINED_REASONS`)."""
+    volume = np.prod(extent, axis=1)
+    return np.divide(solid, volume, out=np.full(volume.shape, np.nan), where=volume > 0)
+
+
 def packing_fraction_centers(position, radius):
     """The paper's packing fraction: sum of sphere volumes over the volume of the bounding box
-    of the centres. position (N,3) or (T,N,3) [m]; radius (N,) or scalar [m]. Returns a float or (T,)."""
+    of the centres. position (N,3) or (T,N,3) [m]; radius (N,) or scalar [m]. Returns a float or (T,);
+    NaN where the centres' box has no volume (``UNDEFINED_REASONS["centers"]``)."""
     pos, r, single = _frames_and_radius(position, radius)
-    extent = pos.max(axis=1) - pos.min(axis=1)
-    phi = sphere_volume(r).sum() / np.prod(extent, axis=1)
+    phi = _solid_over_box(sphere_volume(r).sum(), pos.max(axis=1) - pos.min(axis=1))
     return float(phi[0]) if single else phi
 
 
@@ -50,7 +66,7 @@ def packing_fraction_surfaces(position, radius):
     pos, r, single = _frames_and_radius(position, radius)
     lo = (pos - r[None, :, None]).min(axis=1)
     hi = (pos + r[None, :, None]).max(axis=1)
-    phi = sphere_volume(r).sum() / np.prod(hi - lo, axis=1)
+    phi = _solid_over_box(sphere_volume(r).sum(), hi - lo)
     return float(phi[0]) if single else phi
 
 

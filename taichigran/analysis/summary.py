@@ -227,12 +227,16 @@ def summarize(index, ensemble, averager, lag_used, window, dws_model, notes) -> 
 
 
 def _packing_fraction(group, averager):
-    """final phi per definition (summary) and the mean curves on a common time grid."""
+    """final phi per definition (summary; with "undefined": the reason when no run has a finite
+    value) and the mean curves on a common time grid."""
     phi_mean, phi_err, final = {}, {}, {}
     grid = None
     for d in DEFINITIONS:
         series = [r.phi[d] for r in group if d in r.phi]
         if not series:
+            reason = next((r.undefined[d] for r in group if d in r.undefined), None)
+            if reason:
+                final[d] = {**stat([], averager), "undefined": reason}
             continue
         final[d] = stat([float(v[-1]) for _, v in series], averager)
         if all(len(t) >= 2 for t, _ in series):

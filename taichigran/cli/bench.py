@@ -15,6 +15,7 @@ HELP = "engine throughput on a settled, shaken box (optionally against LAMMPS)"
 
 def add_arguments(p) -> None:
     from .. import bench
+    from ..run.progress import Progress
 
     p.description = bench.__doc__
     p.formatter_class = argparse.RawDescriptionHelpFormatter
@@ -63,7 +64,8 @@ def run(args) -> int:
             raise InputError(f"--vs-lammps needs LAMMPS' Python module: {lammps.INSTALL_HINT}")
     threads = args.threads or os.cpu_count()
     log = lambda msg: console.print(msg, style="dim")  # noqa: E731
-    packing = bench.packing_for(args.n, min(args.n, bench.PAPER_N), args.arch, args.threads, log)
+    progress = Progress()  # the settling of a packing not yet cached takes minutes
+    packing = bench.packing_for(args.n, min(args.n, bench.PAPER_N), args.arch, args.threads, log, progress)
     rows = bench.run_cases(packing, xmus, args.steps, args.warmup, args.rounds, args.arch, args.threads,
                            lammps_threads=threads, lammps_skin=args.lammps_skin if args.vs_lammps else None)
 
@@ -95,7 +97,7 @@ def run(args) -> int:
                   f"process peak RSS {bench.peak_rss_bytes() / 1e6:.0f} MB; "
                   f"contacts/particle {rows[0]['contacts_per_particle']:.2f}")
 
-    scale_rows = bench.run_scaling(scaling, args.steps, args.warmup, args.arch, args.threads, log) if scaling else []
+    scale_rows = bench.run_scaling(scaling, args.steps, args.warmup, args.arch, args.threads, log, progress) if scaling else []
     if scale_rows:
         st = Table(title="scaling (xmu = 0; N > 20000: the 20000-sphere packing tiled k x k in x, y)")
         for col in ("N", "schedule", "ms/step", "ns / particle-step", "particle-steps/s", "field bytes/particle",

@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import argparse
+
 from .common import quiet_taichi
 from .run import finish
 
@@ -15,7 +17,8 @@ DESCRIPTION = ("Continue the run in DIR from checkpoint.h5; the result is bitwis
 def add_arguments(p) -> None:
     p.add_argument("run_dir", metavar="DIR")
     p.add_argument("--quiet", action="store_true")
-    p.add_argument("--no-analyze", action="store_true")
+    p.add_argument("--analyze", action=argparse.BooleanOptionalAction, default=None,
+                   help="analyze at the end (default: what the run was started with, output.analyze)")
 
 
 def run(args) -> int:
@@ -23,4 +26,5 @@ def run(args) -> int:
 
     quiet_taichi(args.quiet)
     resumed = Run.resume(args.run_dir, quiet=args.quiet)
-    return finish(resumed.execute(), args, resumed.cfg)
+    analyze = resumed.cfg.output.analyze if args.analyze is None else args.analyze
+    return finish(resumed.execute(), analyze, args.quiet)

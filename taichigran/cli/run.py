@@ -20,17 +20,20 @@ def add_arguments(p) -> None:
     p.add_argument("--out", metavar="DIR", help="run directory (default runs/PRESET_NAME)")
     p.add_argument("--overwrite", action="store_true", help="replace the run files in an existing directory")
     p.add_argument("--quiet", action="store_true", help="no progress display")
-    p.add_argument("--no-analyze", action="store_true", help="do not run taichigran analyze at the end")
+    p.add_argument("--no-analyze", action="store_true",
+                   help="do not run taichigran analyze at the end (= --set output.analyze=false; a resume keeps it)")
 
 
 def run(args) -> int:
     from ..run.runner import Run
 
     cfg = load_preset_with_overrides(args.preset, args.set)
+    if args.no_analyze:  # stored with the run (config.toml, checkpoint), so that a resume does the same
+        cfg = cfg.replace({"output.analyze": False})
     out = args.out or default_out(args.preset)
     quiet_taichi(args.quiet)
     result = Run.create(cfg, out, overwrite=args.overwrite, quiet=args.quiet).execute()
-    return finish(result, args, cfg)
+    return finish(result, cfg.output.analyze, args.quiet)
 
 
 def default_out(preset: str) -> str:
@@ -41,14 +44,14 @@ def default_out(preset: str) -> str:
     return os.path.join("runs", stem)
 
 
-def finish(result, args, cfg) -> int:
-    """The exit code of an executed run (or resume); analyzes a run that just finished."""
-    if result.status == "complete" and not args.quiet:
+def finish(result, analyze: bool, quiet: bool) -> int:
+    """The exit code of an executed run (or resume); with ``analyze``, analyzes a run that just finished."""
+    if result.status == "complete" and not quiet:
         print(f"taichigran: {result.message} [{result.directory}]", file=sys.stderr)
     if result.status == "interrupted":
         print(f"taichigran: {result.message}; continue with: taichigran resume {result.directory}", file=sys.stderr)
         return ExitCode.INTERRUPTED
-    if result.status == "done" and not args.no_analyze and cfg.output.analyze:
+    if result.status == "done" and analyze:
         analyze_after_run(result.directory)
     return ExitCode.OK
 

@@ -35,13 +35,15 @@ class Progress:
     """Live progress display; a no-op when ``quiet`` or when stderr is not a terminal and
     ``force`` is False (scripts get the log lines instead)."""
 
-    def __init__(self, quiet: bool = False, force: bool = False):
-        self.enabled = not quiet and (force or sys.stderr.isatty())
+    def __init__(self, quiet: bool = False, force: bool = False, console=None):
+        """console: the rich Console to draw on (default one on stderr; given: always enabled
+        unless ``quiet``)."""
+        self.enabled = not quiet and (force or console is not None or sys.stderr.isatty())
         self.quiet = quiet
         self._progress = None
         self._task = None
-        self._console = None
-        if self.enabled:
+        self._console = console
+        if self.enabled and console is None:
             from rich.console import Console
 
             self._console = Console(stderr=True)

@@ -23,6 +23,7 @@ last good checkpoint and propagates.
 from __future__ import annotations
 
 import contextlib
+import math
 import os
 import shutil
 import signal
@@ -33,6 +34,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from .. import __version__
+from ..analysis.packing import UNDEFINED_REASONS
 from ..config import Config, config_from_toml
 from ..errors import ExitCode, InputError, SimulationError
 from .plan import Plan, record_throughput
@@ -462,7 +464,9 @@ class Run:
         if step > step_phase:
             msg += f", {(step - step_phase) / max(wall, 1e-9):,.0f} steps/s"
         if self._observables_op and self._observables_op.latest:
-            msg += f", final packing fraction {self._observables_op.latest['packing_fraction_centers']:.4f}"
+            phi = self._observables_op.latest["packing_fraction_centers"]
+            msg += f", final packing fraction {phi:.4f}" if math.isfinite(phi) else \
+                f", final packing fraction undefined: {UNDEFINED_REASONS['centers']}"
         self.log(msg)
         return RunResult("done", self.directory, step, msg)
 
