@@ -16,6 +16,7 @@ import numpy as np
 from ..errors import InputError
 from ..model.msd import MSDResults
 from .data import RunData
+from .dump import DumpRun
 from .msd import msd_from_frames
 from .packing import UNDEFINED_REASONS, PackingFraction
 
@@ -60,9 +61,9 @@ class RunParameters:
         if a is None:
             return ""
         if tex:
-            text = rf"$A$ = {a:.2g} m, $\Gamma$ = {g:.2f}, $x_\mu$ = {mu:g}"
+            text = rf"$A$ = {a:.2g} m, $\Gamma$ = {g:.2f}" + ("" if mu is None else rf", $x_\mu$ = {mu:g}")
         else:
-            text = f"A = {a:.2g} m, Gamma = {g:.2f}, xmu = {mu:g}"
+            text = f"A = {a:.2g} m, Gamma = {g:.2f}" + ("" if mu is None else f", xmu = {mu:g}")
         if self.dense_start:
             phi0 = self.start_packing_fraction
             text += f", from phi = {phi0:.3f}" if (phi0 and not tex) else (rf", from $\phi$ = {phi0:.3f}" if phi0 else ", dense start")
@@ -120,12 +121,17 @@ def ensemble_key(cfg, label) -> tuple:
 
 
 def load_run(path, frame_fallback: bool = True) -> LoadedRun:
-    """Read one run: packing fractions from the recorded observables (else computed from the
-    frames), the (r)MSD from ``/observables/msd`` (else, with ``frame_fallback``, from the frames)."""
-    data = RunData(path)
+    """Read one run (a run directory or trajectory.h5, or a :class:`~.dump.DumpRun`): packing
+    fractions from the recorded observables (else computed from the frames), the (r)MSD from
+    ``/observables/msd`` (else, with ``frame_fallback``, from the frames)."""
+    data = path if isinstance(path, DumpRun) else RunData(path)
     cfg = data.config
-    run = LoadedRun(data=data, label=data.label, params=RunParameters.of(cfg), key=ensemble_key(cfg, data.label),
-                    diameter=None)
+    params = RunParameters.of(cfg)
+    if isinstance(data, DumpRun) and data.motion is not None:
+        params = RunParameters(amplitude=data.motion.amplitude, frequency=data.motion.frequency, gamma=data.motion.gamma)
+    run = LoadedRun(data=data, label=data.label, params=params, key=ensemble_key(cfg, data.label), diameter=None)
+    if isinstance(data, DumpRun):
+        run.notes.extend(data.notes)
     if len(data.radius):
         run.diameter = 2.0 * float(np.mean(data.radius))
     elif cfg is not None:
@@ -154,7 +160,9 @@ def load_run(path, frame_fallback: bool = True) -> LoadedRun:
         if shaking.sum() >= 3:
             fr = data.frames(np.nonzero(shaking)[0])
             try:
-                run.msd = msd_from_frames(fr, waiting_times=_frame_waiting_times(fr.time, cfg))
+                tws = data.waiting_times if isinstance(data, DumpRun) else None
+                tws = tws or _frame_waiting_times(fr.time, cfg)
+                run.msd = msd_from_frames(fr, waiting_times=tws)
                 run.notes.append("MSD computed from the stored frames (no /observables/msd)")
             except InputError as exc:
                 run.notes.append(f"no MSD from the frames: {exc}")

@@ -35,6 +35,7 @@ import os
 import numpy as np
 
 from ..errors import InputError
+from .dump import DumpRun
 from .dws import DWS, GEOMETRIES
 from .ensemble import EnsembleAverage
 from .exponents import lindemann_msd
@@ -52,16 +53,16 @@ def analyze(run_dirs, out_dir=None, figures="all", msd_lag: float = 0.1, fit_win
             dws: dict | None = None, error: str = "stderr", field_frames: int = 10, field_bins: int = 16) -> dict:
     """Analyse runs, write the figures and ``summary.json`` to ``out_dir``; return the summary.
 
-    run_dirs: run directories (or trajectory.h5 files); out_dir: default RUN_DIR/analysis for
+    run_dirs: run directories (or trajectory.h5 files, or LAMMPS dumps as :class:`~.dump.DumpRun`); out_dir: default RUN_DIR/analysis for
     one run, else COMMON_PARENT/analysis; figures: "all" or a subset of
     phi, msd, rmsd, parameter, fields, dws; msd_lag [s]: the fixed lag of Fig. 4 (paper 0.1 s);
     fit_window (lo, hi) [s] of the exponent fits (paper dt > 0.5 s); dws: parameters of
     :class:`~taichigran.analysis.dws.DWS` (default backscattering, 532 nm, n = 1, gamma = 2);
     error: "stderr" or "bootstrap" across runs; field_frames: the last frames averaged in
     the velocity fields; field_bins: bins across x."""
-    if isinstance(run_dirs, (str, os.PathLike)):
+    if isinstance(run_dirs, (str, os.PathLike, DumpRun)):
         run_dirs = [run_dirs]
-    run_dirs = [os.fspath(p) for p in run_dirs]
+    run_dirs = [p if isinstance(p, DumpRun) else os.fspath(p) for p in run_dirs]
     if not run_dirs:
         raise InputError("no run directory given")
     wanted = _parse_figures(figures)
@@ -94,7 +95,7 @@ def analyze(run_dirs, out_dir=None, figures="all", msd_lag: float = 0.1, fit_win
     notes = list(dict.fromkeys(notes))  # unique, in order
 
     summary = {
-        "runs": [os.path.abspath(p) for p in run_dirs],
+        "runs": [os.path.abspath(p.path if isinstance(p, DumpRun) else p) for p in run_dirs],
         "out_dir": os.path.abspath(out_dir),
         "n_runs": len(runs),
         "groups": [r.summary for r in results],

@@ -16,7 +16,8 @@ def add_arguments(p) -> None:
     from ..analysis.dws import GEOMETRIES
     from ..analysis.report import DEFAULT_DWS, FIGURES
 
-    p.add_argument("run_dirs", nargs="+", metavar="RUN_DIR", help="run directories (or their trajectory.h5), or sweep directories (their done members)")
+    p.add_argument("run_dirs", nargs="+", metavar="RUN_DIR",
+                   help="run directories (or their trajectory.h5), sweep directories (their done members), or LAMMPS dump files")
     p.add_argument("--out", metavar="DIR", default=None, help="output folder (default RUN_DIR/analysis)")
     p.add_argument("--figures", default="all",
                    help=f"all, or a comma-separated subset of {','.join(FIGURES)} (default all)")
@@ -32,6 +33,17 @@ def add_arguments(p) -> None:
     p.add_argument("--lstar", type=float, default=None, metavar="M", help="transport mean free path l* [m] (transmission)")
     p.add_argument("--dws-c", type=float, default=None, metavar="C", help="C [1/m^2] (linear geometry)")
     p.add_argument("--field-frames", type=int, default=10, metavar="K", help="frames averaged in the velocity fields")
+    d = p.add_argument_group("LAMMPS dumps", "a dump has no container motion and no recorded observables: the "
+                             "packing fractions and the MSD are computed from its snapshots")
+    d.add_argument("--dt", type=float, default=None, metavar="S", help="the LAMMPS time step [s] (required for dumps)")
+    d.add_argument("--amplitude", type=float, default=None, metavar="M",
+                   help="container motion w = A sin(2 pi f t + phase): A [m] (default: w from the dump's box zlo)")
+    d.add_argument("--frequency", type=float, default=None, metavar="HZ", help="f [Hz] of the container motion")
+    d.add_argument("--phase", type=float, default=0.0, metavar="RAD", help="phase [rad] of the container motion (default 0)")
+    d.add_argument("--box", default=None, metavar="XLO,XHI,YLO,YHI,ZLO,ZHI",
+                   help="the container at rest [m] (default the dump's box of each snapshot)")
+    d.add_argument("--waiting-times", default=None, metavar="S,S,..",
+                   help="MSD waiting times [s] (default four over the first half of the dump)")
 
 
 def dws_parameters(args) -> dict:
@@ -48,19 +60,58 @@ def dws_parameters(args) -> dict:
 def run(args) -> int:
     from ..sweep.analysis import expand_run_dirs
 
-    return analyze_and_report(expand_run_dirs(args.run_dirs), out_dir=args.out, figures=args.figures, msd_lag=args.msd_lag,
+    runs = [dump_run(path, args) if is_dump(path) else path for path in expand_run_dirs(args.run_dirs)]
+    if all(isinstance(r, str) for r in runs):
+        given = [f"--{name.replace('_', '-')}" for name in ("dt", "amplitude", "frequency", "box", "waiting_times")
+                 if getattr(args, name) is not None]
+        if given:
+            raise InputError(f"{', '.join(given)}: only for LAMMPS dumps, and no RUN_DIR is one")
+    return analyze_and_report(runs, out_dir=args.out, figures=args.figures, msd_lag=args.msd_lag,
                               fit_window=(args.fit_min, args.fit_max), dws=dws_parameters(args), error=args.error,
                               field_frames=args.field_frames)
 
 
+def is_dump(path) -> bool:
+    """Whether ``path`` is a LAMMPS dump text file."""
+    from ..io.lammps import file_kind
+
+    return os.path.isfile(path) and file_kind(path) == "dump"
+
+
+def _numbers(text, option, count=None):
+    try:
+        values = [float(v) for v in text.split(",") if v.strip()]
+    except ValueError:
+        raise InputError(f"{option} expects comma-separated numbers, got {text!r}") from None
+    if count is not None and len(values) != count:
+        raise InputError(f"{option} expects {count} numbers, got {len(values)}")
+    return values
+
+
+def dump_run(path, args):
+    """The :class:`~taichigran.analysis.dump.DumpRun` of a dump file from the dump options."""
+    from ..analysis.dump import DumpRun, SinusoidalMotion
+
+    if args.dt is None:
+        raise InputError(f"{path} is a LAMMPS dump: give its time step with --dt SECONDS")
+    if (args.amplitude is None) != (args.frequency is None):
+        raise InputError("the container motion needs both --amplitude and --frequency")
+    motion = None if args.amplitude is None else SinusoidalMotion(args.amplitude, args.frequency, args.phase)
+    box = None if args.box is None else _numbers(args.box, "--box", 6)
+    tws = None if args.waiting_times is None else _numbers(args.waiting_times, "--waiting-times")
+    return DumpRun(path, dt=args.dt, motion=motion, box=box, waiting_times=tws)
+
+
 def analyze_and_report(run_dirs, **options) -> int:
-    """:func:`taichigran.analysis.report.analyze` on checked run directories, then a list of what
-    it wrote on stdout. ``options``: analyze's keyword arguments (its defaults where absent)."""
+    """:func:`taichigran.analysis.report.analyze` on checked run directories (and
+    :class:`~taichigran.analysis.dump.DumpRun` dumps), then a list of what it wrote on stdout.
+    ``options``: analyze's keyword arguments (its defaults where absent)."""
     from ..analysis.report import analyze
     from ..io.run_files import check_run_directory
 
     for path in run_dirs:
-        check_run_directory(path)
+        if isinstance(path, str):
+            check_run_directory(path)
     try:
         summary = analyze(run_dirs, **options)
     except OSError as exc:  # writing the figures or summary.json

@@ -74,3 +74,26 @@ def test_a_shallow_bed_still_has_a_plateau_and_empty_input_fails():
 
     with pytest.raises(InputError):
         packing_fraction_centers(np.zeros((0, 3)), R)
+
+
+def one_layer(n=150, spacing=1.05 * D):
+    """n sphere centres on a square grid in the plane z = R (a one-layer bed)."""
+    side = int(np.ceil(np.sqrt(n)))
+    i, j = np.meshgrid(np.arange(side), np.arange(side), indexing="ij")
+    xy = (np.stack([i, j], axis=-1).reshape(-1, 2)[:n] + 0.5) * spacing
+    return np.column_stack([xy, np.full(n, R)])
+
+
+def test_a_one_layer_bed_has_no_centres_packing_fraction_and_says_why():
+    from taichigran.analysis.packing import UNDEFINED_REASONS
+
+    pos = one_layer()
+    box = Box(np.zeros(3), np.full(3, 0.00169))
+    with np.errstate(all="raise"):  # no division by zero on the way
+        pf = PackingFraction().compute(pos, R, box)
+        series = packing_fraction_centers(np.stack([pos, pos + [0, 0, 0.1 * D]]), R)
+    assert np.isnan(pf.centers) and np.isnan(series).all()
+    assert np.isfinite(pf.surfaces) and 0 < pf.surfaces < 1
+    assert "one-layer" in UNDEFINED_REASONS["centers"]
+    pos[0, 2] += D  # a second layer: defined again
+    assert np.isfinite(packing_fraction_centers(pos, R))

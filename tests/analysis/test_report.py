@@ -107,3 +107,29 @@ def test_the_taichigran_command_dispatches_analyze(make_run, tmp_path, capsys):
     assert cli.main(["analyze", run, "--out", str(tmp_path / "c"), "--figures", "phi"]) == 0
     assert cli.main(["analyze", str(tmp_path / "missing")]) == 2
     assert capsys.readouterr().err.strip().count("\n") == 0
+
+
+def test_a_one_layer_bed_reports_nan_phi_with_a_reason_and_no_warning(make_run, tmp_path):
+    import warnings
+
+    import h5py
+    import numpy as np
+
+    run = make_run("one_layer", with_msd=False)
+    with h5py.File(os.path.join(run, "trajectory.h5"), "a") as f:
+        for d in ("centers", "surfaces", "bulk"):
+            del f[f"observables/packing_fraction_{d}"]
+        pos = f["particles/all/position/value"]
+        flat = pos[...]
+        flat[..., 2] = 70e-6 + f["particles/all/box/offset/value"][...][:, None, 2]  # every centre at z = R above the floor
+        pos[...] = flat
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        summary = analyze(run, out_dir=tmp_path / "out", figures=["phi"])
+    centers = summary["groups"][0]["final_phi"]["centers"]
+    assert centers["mean"] is None and "one-layer" in centers["undefined"]
+    assert summary["groups"][0]["final_phi"]["surfaces"]["mean"] > 0
+    assert any("packing fraction (centers) undefined" in n for n in summary["notes"])
+    assert "phi" in summary["figures"]["written"]
+    with open(tmp_path / "out" / "summary.json") as fh:
+        assert json.load(fh)["groups"][0]["final_phi"]["centers"]["undefined"] == centers["undefined"]

@@ -69,3 +69,46 @@ def test_bench_rejects_bad_options(tmp_path, option, value, message):
     assert proc.returncode == 2
     assert proc.stderr.strip().count("\n") == 0 and message in proc.stderr
     assert "Traceback" not in proc.stderr
+
+
+def test_building_the_packing_shows_a_progress_bar_with_an_eta(tmp_path, monkeypatch):
+    """The settling passes a callback through Simulation.settle(progress=...) to the run's
+    progress bar (a stand-in simulation: the real settling takes minutes)."""
+    import numpy as np
+    from rich.console import Console
+
+    from taichigran import bench
+    from taichigran.engine import simulation
+    from taichigran.run.progress import Progress
+
+    class Settling:
+        n = 8
+
+        def __init__(self, cfg):
+            self.cfg = cfg
+
+        def insert_particles(self):
+            pass
+
+        def settle(self, progress=None):
+            for t in (0.1, 0.2, 0.3):
+                progress(t, 1e-3)
+            return 0.3
+
+        def get_state(self):
+            return {"position": np.zeros((8, 3)), "radius": np.full(8, 7e-5)}
+
+        def close(self):
+            pass
+
+    monkeypatch.setenv("TAICHIGRAN_CACHE", str(tmp_path / "cache"))
+    monkeypatch.setattr(simulation, "Simulation", Settling)
+    console = Console(record=True, width=120, force_terminal=True)
+    updates = []
+    progress = Progress(console=console)
+    monkeypatch.setattr(progress, "update", lambda done, t, **kw: (updates.append(done), Progress.update(progress, done, t, **kw)))
+    bench.settled_packing(8, log=lambda msg: None, progress=progress)
+    assert updates == [0.1, 0.2, 0.3]
+    text = console.export_text()
+    assert "settle" in text and "ETA" in text and "t = 0.3000 s" in text
+    assert os.path.exists(tmp_path / "cache" / "bench-packing-8.npz")
