@@ -15,7 +15,6 @@ HELP = "engine throughput on a settled, shaken box (optionally against LAMMPS)"
 
 def add_arguments(p) -> None:
     from .. import bench
-    from ..run.progress import Progress
 
     p.description = bench.__doc__
     p.formatter_class = argparse.RawDescriptionHelpFormatter
@@ -47,6 +46,7 @@ def run(args) -> int:
     from rich.table import Table
 
     from .. import bench
+    from ..run.progress import Progress
 
     console = Console(width=max(120, Console().width))
     xmus = _parse_list(args.xmu, float, "xmu")

@@ -29,8 +29,8 @@ def test_dump_analysis_agrees_with_the_run(make_run, tmp_path, capsys, motion):
     run = frames_only_run(make_run)
     dump = tmp_path / "run.lammpstrj"
     assert main(["export", run, "--format", "lammps-dump", "--out", str(dump)]) == 0
-    assert main(["analyze", run, "--out", str(tmp_path / "of_run")]) == 0
-    assert main(["analyze", str(dump), "--dt", "1e-6", "--waiting-times", WAITING_TIMES,
+    assert main(["analyze", run, "--figures", "phi,msd", "--out", str(tmp_path / "of_run")]) == 0
+    assert main(["analyze", str(dump), "--dt", "1e-6", "--waiting-times", WAITING_TIMES, "--figures", "phi,msd",
                  "--out", str(tmp_path / "of_dump"), *motion]) == 0
     ours, theirs = summary_of(tmp_path / "of_run"), summary_of(tmp_path / "of_dump")
     for d in ("centers", "surfaces", "bulk"):
