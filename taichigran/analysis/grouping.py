@@ -16,8 +16,9 @@ import numpy as np
 from ..errors import InputError
 from ..model.msd import MSDResults
 from .data import RunData
+from .dump import DumpRun
 from .msd import msd_from_frames
-from .packing import PackingFraction
+from .packing import UNDEFINED_REASONS, PackingFraction
 
 #: the packing-fraction definitions of ``/observables/packing_fraction_*``
 DEFINITIONS = ("centers", "surfaces", "bulk")
@@ -60,9 +61,9 @@ class RunParameters:
         if a is None:
             return ""
         if tex:
-            text = rf"$A$ = {a:.2g} m, $\Gamma$ = {g:.2f}, $x_\mu$ = {mu:g}"
+            text = rf"$A$ = {a:.2g} m, $\Gamma$ = {g:.2f}" + ("" if mu is None else rf", $x_\mu$ = {mu:g}")
         else:
-            text = f"A = {a:.2g} m, Gamma = {g:.2f}, xmu = {mu:g}"
+            text = f"A = {a:.2g} m, Gamma = {g:.2f}" + ("" if mu is None else f", xmu = {mu:g}")
         if self.dense_start:
             phi0 = self.start_packing_fraction
             text += f", from phi = {phi0:.3f}" if (phi0 and not tex) else (rf", from $\phi$ = {phi0:.3f}" if phi0 else ", dense start")
@@ -73,7 +74,8 @@ class RunParameters:
 class LoadedRun:
     """One run as the report uses it: ``phi`` maps a definition (:data:`DEFINITIONS`) to
     (time (T,) [s], value (T,)); ``msd`` the (r)MSD (on the fly, else from the frames) or None;
-    ``diameter`` [m] the mean particle diameter; ``notes`` what was computed in place of what."""
+    ``diameter`` [m] the mean particle diameter; ``notes`` what was computed in place of what;
+    ``undefined`` maps a definition without a finite value to the reason (a one-layer bed)."""
 
     data: RunData
     label: str
@@ -83,6 +85,7 @@ class LoadedRun:
     phi: dict = field(default_factory=dict)
     msd: MSDResults | None = None
     notes: list = field(default_factory=list)
+    undefined: dict = field(default_factory=dict)
 
 
 @dataclass(eq=False)
@@ -118,30 +121,37 @@ def ensemble_key(cfg, label) -> tuple:
 
 
 def load_run(path, frame_fallback: bool = True) -> LoadedRun:
-    """Read one run: packing fractions from the recorded observables (else computed from the
-    frames), the (r)MSD from ``/observables/msd`` (else, with ``frame_fallback``, from the frames)."""
-    data = RunData(path)
+    """Read one run (a run directory or trajectory.h5, or a :class:`~.dump.DumpRun`): packing
+    fractions from the recorded observables (else computed from the frames), the (r)MSD from
+    ``/observables/msd`` (else, with ``frame_fallback``, from the frames)."""
+    data = path if isinstance(path, DumpRun) else RunData(path)
     cfg = data.config
-    run = LoadedRun(data=data, label=data.label, params=RunParameters.of(cfg), key=ensemble_key(cfg, data.label),
-                    diameter=None)
+    params = RunParameters.of(cfg)
+    if isinstance(data, DumpRun) and data.motion is not None:
+        params = RunParameters(amplitude=data.motion.amplitude, frequency=data.motion.frequency, gamma=data.motion.gamma)
+    run = LoadedRun(data=data, label=data.label, params=params, key=ensemble_key(cfg, data.label), diameter=None)
+    if isinstance(data, DumpRun):
+        run.notes.extend(data.notes)
     if len(data.radius):
         run.diameter = 2.0 * float(np.mean(data.radius))
     elif cfg is not None:
         run.diameter = cfg.particles.diameter
-    for d in DEFINITIONS:
-        series = data.observable(f"packing_fraction_{d}")
-        if series is not None:
-            t, v = np.asarray(series.time, float), np.asarray(series.value, float).reshape(-1)
-            ok = np.isfinite(t) & (t >= 0) & np.isfinite(v)
-            if ok.sum() >= 1:
-                run.phi[d] = (t[ok], v[ok])
-    if not run.phi and data.has_frames:
+    recorded = {d: data.observable(f"packing_fraction_{d}") for d in DEFINITIONS}
+    recorded = {d: (s.time, s.value) for d, s in recorded.items() if s is not None}
+    if not recorded and data.has_frames:
         fr = data.frames(fields=())
         pf = PackingFraction().compute(fr.position, fr.radius, fr.box)
-        ok = np.isfinite(fr.time) & (fr.time >= 0)
-        for d in DEFINITIONS:
-            run.phi[d] = (fr.time[ok], np.atleast_1d(getattr(pf, d))[ok])
+        recorded = {d: (fr.time, getattr(pf, d)) for d in DEFINITIONS}
         run.notes.append("packing fractions computed from the frames (no /observables/packing_fraction_*)")
+    for d, (time, value) in recorded.items():
+        t, v = np.asarray(time, float), np.atleast_1d(np.asarray(value, float)).reshape(-1)
+        shaking = np.isfinite(t) & (t >= 0)
+        ok = shaking & np.isfinite(v)
+        if ok.sum() >= 1:
+            run.phi[d] = (t[ok], v[ok])
+        elif shaking.any():
+            run.undefined[d] = UNDEFINED_REASONS[d]
+            run.notes.append(f"packing fraction ({d}) undefined: {UNDEFINED_REASONS[d]}")
     msd = data.msd
     if msd is not None and msd.translational is not None and np.any(np.isfinite(msd.translational)):
         run.msd = msd
@@ -150,7 +160,9 @@ def load_run(path, frame_fallback: bool = True) -> LoadedRun:
         if shaking.sum() >= 3:
             fr = data.frames(np.nonzero(shaking)[0])
             try:
-                run.msd = msd_from_frames(fr, waiting_times=_frame_waiting_times(fr.time, cfg))
+                tws = data.waiting_times if isinstance(data, DumpRun) else None
+                tws = tws or _frame_waiting_times(fr.time, cfg)
+                run.msd = msd_from_frames(fr, waiting_times=tws)
                 run.notes.append("MSD computed from the stored frames (no /observables/msd)")
             except InputError as exc:
                 run.notes.append(f"no MSD from the frames: {exc}")
