@@ -36,7 +36,7 @@ import numpy as np
 
 from ..errors import InputError
 from .dump import DumpRun
-from .dws import DWS, GEOMETRIES
+from .dws import DWS
 from .ensemble import EnsembleAverage
 from .exponents import lindemann_msd
 from .figure_choice import FIGURE_FILES, FIGURES, draw_figures

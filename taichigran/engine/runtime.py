@@ -2,8 +2,6 @@
 
 from __future__ import annotations
 
-import os
-
 _current: dict | None = None
 
 _ARCH_NAMES = {"cpu": "cpu", "gpu": "gpu", "cuda": "cuda", "vulkan": "vulkan", "metal": "metal", "opengl": "opengl"}

@@ -113,7 +113,6 @@ def test_a_one_layer_bed_reports_nan_phi_with_a_reason_and_no_warning(make_run, 
     import warnings
 
     import h5py
-    import numpy as np
 
     run = make_run("one_layer", with_msd=False)
     with h5py.File(os.path.join(run, "trajectory.h5"), "a") as f:

@@ -1,7 +1,6 @@
 """Conservation laws of the undamped, frictionless system."""
 
 import numpy as np
-import pytest
 
 from taichigran import Simulation
 from support.engine_cases import small_config

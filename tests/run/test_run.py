@@ -9,7 +9,8 @@ from taichigran.config import Config
 from taichigran.errors import InputError, SimulationError
 from taichigran.io.checkpoint import load_checkpoint
 from taichigran.io.h5md import TrajectoryReader
-from taichigran.run.runner import Run, RunDirectoryLock
+from taichigran.run.directory import RunDirectoryLock
+from taichigran.run.runner import Run
 
 from support.quaternions import rotation_matrix
 
