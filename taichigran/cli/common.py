@@ -45,16 +45,6 @@ def quiet_taichi(quiet: bool) -> None:
         os.environ.setdefault("ENABLE_TAICHI_HEADER_PRINT", "False")
 
 
-def format_seconds(s: float) -> str:
-    if s < 90:
-        return f"{s:.0f} s"
-    if s < 5400:
-        return f"{s / 60:.0f} min"
-    if s < 172800:
-        return f"{s / 3600:.1f} h"
-    return f"{s / 86400:.1f} d"
-
-
 def format_bytes(b: float) -> str:
     for unit in ("B", "kB", "MB", "GB", "TB"):
         if b < 1000 or unit == "TB":

@@ -6,7 +6,7 @@ import glob
 import os
 
 from ..errors import ExitCode, InputError
-from .common import format_seconds
+from ..run.progress import format_seconds
 
 NAME = "presets"
 HELP = "list the bundled presets with N, simulated and estimated wall time"

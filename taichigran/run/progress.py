@@ -7,8 +7,22 @@ it off; ``log.txt`` in the run directory is always written.
 
 from __future__ import annotations
 
+import math
 import sys
 import time
+
+
+def format_seconds(s) -> str:
+    """A duration [s] for people: "42 s", "17 min", "3.5 h", "2.1 d"; "-" when unknown."""
+    if s is None or not math.isfinite(s):
+        return "-"
+    if s < 90:
+        return f"{s:.0f} s"
+    if s < 5400:
+        return f"{s / 60:.0f} min"
+    if s < 172800:
+        return f"{s / 3600:.1f} h"
+    return f"{s / 86400:.1f} d"
 
 
 class RunLog:

@@ -8,10 +8,10 @@ own speed), shared among the members that run at once.
 
 from __future__ import annotations
 
-import math
 import sys
 import time
 
+from ..run.progress import format_seconds
 from . import layout
 
 STATE_ORDER = ("running", "failed", "interrupted", "queued", "done")
@@ -80,18 +80,6 @@ def eta(rows, slots: int | None) -> float | None:
     return max(per_slot, max(left))
 
 
-def fmt_seconds(s) -> str:
-    if s is None or not math.isfinite(s):
-        return "-"
-    if s < 90:
-        return f"{s:.0f} s"
-    if s < 5400:
-        return f"{s / 60:.0f} min"
-    if s < 172800:
-        return f"{s / 3600:.1f} h"
-    return f"{s / 86400:.1f} d"
-
-
 def _simulated(r) -> str:
     if r["state"] == "done" and r["duration"] is not None:
         return f"{r['duration']:g} s"
@@ -116,7 +104,7 @@ def table(rows, title: str):
         note = f"{r['message']} (log: {r['log']})" if r["state"] == "failed" else ""
         phi = f"{r['phi']:.4f}" if isinstance(r["phi"], (int, float)) else "-"
         t.add_row(r["name"], f"[{STATE_STYLE[r['state']]}]{r['state']}[/]", _simulated(r), phi,
-                  fmt_seconds(r["remaining"]) if r["state"] not in ("done", "failed") else "", note)
+                  format_seconds(r["remaining"]) if r["state"] not in ("done", "failed") else "", note)
     if len(ordered) > MAX_ROWS:
         t.add_row(f"... {len(ordered) - MAX_ROWS} more", "", "", "", "", "")
     return t
@@ -125,7 +113,7 @@ def table(rows, title: str):
 def headline(rows, slots, dashboard=None) -> str:
     c = counts(rows)
     text = (f"{len(rows)} members: {c['done']} done, {c['running']} running, {c['failed']} failed, "
-            f"{c['queued'] + c['interrupted']} queued; ETA {fmt_seconds(eta(rows, slots))}")
+            f"{c['queued'] + c['interrupted']} queued; ETA {format_seconds(eta(rows, slots))}")
     if dashboard:
         text += f"; Dask dashboard {dashboard}"
     return text
