@@ -31,6 +31,7 @@ import numpy as np
 
 from ..engine import protocol
 from ..errors import InputError, SimulationError
+from ..model.box import Box
 from ..model.shaking import gamma as peak_acceleration
 from ..render.camera import fit_camera
 from ..render.colors import COLOR_MODES, color_values, colormap, value_range
@@ -147,7 +148,7 @@ class Sandbox:
 
         s = self.sim.get_state()
         lower, upper = self.sim.container_bounds()
-        f = Frame(position=s["position"], radius=s["radius"], box_lower=lower, box_upper=upper,
+        f = Frame(position=s["position"], radius=s["radius"], box=Box(lower, upper),
                   velocity=s["velocity"], angular_velocity=s["angular_velocity"], time=s["shaking_time"],
                   step=int(s["step"]), packing_fraction=packing_fraction_centers(s["position"], s["radius"]),
                   container_velocity=s["container_velocity"])
@@ -226,11 +227,11 @@ class Sandbox:
         values = color_values(self.mode, frame, self.reference)
         vmin, vmax = value_range(self.mode, values)
         color = colormap(COLOR_MODES[self.mode].cmap, values, vmin, vmax)
-        scene = Scene(frame.position, frame.radius, color, frame.box_lower, frame.box_upper,
+        scene = Scene(frame.position, frame.radius, color, frame.box.lower, frame.box.upper,
                       background=(0.96, 0.96, 0.97))
         if self.cut != "none":
             axis = "xyz".index(self.cut)
-            mid = 0.5 * (frame.box_lower[axis] + frame.box_upper[axis])
+            mid = 0.5 * (frame.box.lower[axis] + frame.box.upper[axis])
             scene = scene.cut([CutPlane(axis, mid, keep_below=self.cut != "y")])
         return scene
 

@@ -49,7 +49,7 @@ def check_mode(mode: str) -> ColorMode:
 def color_values(mode: str, frame, reference=None) -> np.ndarray:
     """Per-particle values (N,) in SI units for colour mode ``mode``.
 
-    frame: a Frame (position (N,3) [m], velocity, angular_velocity, radius, box_lower,
+    frame: a Frame (position (N,3) [m], velocity, angular_velocity, radius, box,
     container_velocity); reference: the Frame displacements are measured from (``displacement``),
     its container offset subtracted so that the container's shaking does not count.
     """
@@ -58,7 +58,7 @@ def color_values(mode: str, frame, reference=None) -> np.ndarray:
     if data is None:
         raise InputError(f"colour mode '{mode}' needs the particles' {spec.needs.replace('_', ' ')}, which this trajectory lacks")
     if mode == "height":
-        return frame.position[:, 2] - frame.box_lower[2]
+        return frame.position[:, 2] - frame.box.lower[2]
     if mode == "speed":
         v = np.array(frame.velocity, float)
         v[:, 2] -= frame.container_velocity
@@ -70,7 +70,7 @@ def color_values(mode: str, frame, reference=None) -> np.ndarray:
     if mode == "displacement":
         ref = reference if reference is not None else frame
         d = frame.position - ref.position
-        d[:, 2] -= frame.box_lower[2] - ref.box_lower[2]
+        d[:, 2] -= frame.box.lower[2] - ref.box.lower[2]
         return np.linalg.norm(d, axis=1)
     return coordination(frame.position, frame.radius).astype(float)
 

@@ -72,8 +72,8 @@ class FrameRenderer:
         if not frames:
             raise InputError("nothing to render: no frames")
         self.reference = reference if reference is not None else frames[0]
-        lower = np.min([f.box_lower for f in frames], axis=0)
-        upper = np.max([f.box_upper for f in frames], axis=0)
+        lower = np.min([f.box.lower for f in frames], axis=0)
+        upper = np.max([f.box.upper for f in frames], axis=0)
         w, h = self.view_size
         label_margin = 2.0 * LABEL_LINES * font_pixels(h) / h if self.overlay else 0.0
         self.camera = fit_camera(self.view, lower, upper, w / h, fov=self.fov, margin_vertical=0.06 + label_margin)
@@ -95,7 +95,7 @@ class FrameRenderer:
             self.prepare([frame])
         values = color_values(self.mode, frame, self.reference)
         vmin, vmax = self.color_range
-        scene = Scene(frame.position, frame.radius, colormap(self.cmap, values, vmin, vmax), frame.box_lower, frame.box_upper)
+        scene = Scene(frame.position, frame.radius, colormap(self.cmap, values, vmin, vmax), frame.box.lower, frame.box.upper)
         return scene.cut(self.cuts)
 
     def render(self, frame: Frame, label: str | None = None) -> np.ndarray:

@@ -8,19 +8,19 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..errors import InputError
+from ..model.box import Box
 
 
 @dataclass(frozen=True)
 class Frame:
-    """One configuration: position (N,3) [m], radius (N,) [m], box_lower/box_upper (3,) [m]
-    (container corners at its shaken position), velocity (N,3) [m/s] and angular_velocity
+    """One configuration: position (N,3) [m], radius (N,) [m], box (a
+    :class:`~taichigran.model.box.Box`: the container's corners [m] at its shaken position), velocity (N,3) [m/s] and angular_velocity
     (N,3) [1/s] or None, time [s] on the shaking clock (NaN when unknown), step, packing_fraction
     (centres' definition, NaN when unknown), container_velocity w'(t) [m/s]."""
 
     position: np.ndarray
     radius: np.ndarray
-    box_lower: np.ndarray
-    box_upper: np.ndarray
+    box: Box
     velocity: np.ndarray | None = None
     angular_velocity: np.ndarray | None = None
     time: float = float("nan")
@@ -72,8 +72,7 @@ class Trajectory:
         return Frame(
             position=f.position,
             radius=self._reader.radius,
-            box_lower=box.lower,
-            box_upper=box.upper,
+            box=box,
             velocity=f.velocity,
             angular_velocity=f.angular_velocity,
             time=f.time,

@@ -4,6 +4,7 @@ import numpy as np
 import pytest
 
 from taichigran.errors import InputError
+from taichigran.model.box import Box
 from taichigran.render.camera import VIEWS, fit_camera, parse_view
 from taichigran.render.colors import color_values, coordination, display_unit, value_range
 from taichigran.render.frames import Frame
@@ -35,7 +36,7 @@ def test_coordination_matches_brute_force_polydisperse():
 
 def _frame(**kw):
     base = dict(position=np.array([[1e-3, 2e-3, 3e-3], [0.0, 0.0, 1e-3]]), radius=np.full(2, 1e-4),
-                box_lower=np.array([0.0, 0.0, 2e-5]), box_upper=np.array([4e-3, 4e-3, 4.02e-3]),
+                box=Box([0.0, 0.0, 2e-5], [4e-3, 4e-3, 4.02e-3]),
                 velocity=np.array([[0.0, 0.0, 0.5], [3e-3, 4e-3, 0.5]]),
                 angular_velocity=np.array([[1.0, -2.0, 2.0], [0.0, 3.0, 0.0]]), container_velocity=0.5)
     base.update(kw)
@@ -49,7 +50,7 @@ def test_color_values_by_hand():
     assert np.allclose(color_values("spin", f), [3.0, 3.0])
     assert np.allclose(color_values("omega_y", f), [-2.0, 3.0])
     # displacement from a reference: the container's own shift (2e-5 -> 5e-5) does not count
-    moved = _frame(position=f.position + [[3e-6, 4e-6, 3e-5], [0, 0, 3e-5]], box_lower=np.array([0.0, 0.0, 5e-5]))
+    moved = _frame(position=f.position + [[3e-6, 4e-6, 3e-5], [0, 0, 3e-5]], box=Box([0.0, 0.0, 5e-5], [4e-3, 4e-3, 4.05e-3]))
     assert np.allclose(color_values("displacement", moved, reference=f), [5e-6, 0.0])
     assert np.array_equal(color_values("coordination", f), [0.0, 0.0])
     with pytest.raises(InputError, match="velocity"):

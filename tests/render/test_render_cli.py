@@ -26,8 +26,8 @@ def test_trajectory_frames(run_dir):
         assert len(traj) == 3
         f = traj[-1]
         assert f.time == pytest.approx(2e-3) and f.packing_fraction == pytest.approx(0.57)
-        assert np.allclose(f.box_upper - f.box_lower, 1e-3)
-        assert f.box_lower[2] == pytest.approx(2e-5 * np.sin(2 * np.pi * 100 * 2e-3))
+        assert np.allclose(f.box.upper - f.box.lower, 1e-3)
+        assert f.box.lower[2] == pytest.approx(2e-5 * np.sin(2 * np.pi * 100 * 2e-3))
         assert traj.frame_indices("all") == [0, 1, 2] and traj.frame_indices("-1") == [2]
         assert traj.frame_indices("0:3:2") == [0, 2]
         with pytest.raises(InputError, match="out of range"):
