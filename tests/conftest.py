@@ -20,3 +20,17 @@ def rng():
     import numpy as np
 
     return np.random.default_rng(12345)
+
+
+@pytest.fixture(scope="session", autouse=True)
+def taichi_on_all_cores():
+    """Taichi is initialized once per process and keeps its first settings. Initialize it here
+    with all cores, so that the in-process runs of presets with ``run.threads = 1`` (tests/cli)
+    do not leave the CPU-schedule tests, which need two workers at once, a single thread."""
+    try:
+        import taichi  # noqa: F401
+    except ImportError:
+        return
+    from taichigran.engine.runtime import init_taichi
+
+    init_taichi("cpu", 0)
