@@ -113,7 +113,19 @@ def analyze(run_dirs, out_dir=None, figures="all", msd_lag: float = 0.1, fit_win
     }
     with open(os.path.join(out_dir, "summary.json"), "w") as fh:
         json.dump(_jsonable(summary), fh, indent=2)
+    if len(results) > 1:  # a summary.json per ensemble too: ensembles/NN_LABEL/summary.json
+        for i, r in enumerate(results):
+            folder = os.path.join(out_dir, "ensembles", f"{i:02d}_{_slug(r.summary['label'])}")
+            os.makedirs(folder, exist_ok=True)
+            one = {**summary, "runs": r.summary["runs"], "n_runs": r.summary["n_runs"], "groups": [r.summary]}
+            with open(os.path.join(folder, "summary.json"), "w") as fh:
+                json.dump(_jsonable(one), fh, indent=2)
     return _jsonable(summary)
+
+
+def _slug(label: str) -> str:
+    """A folder name from an ensemble label ("A = 3e-05 m, Gamma = 1.21, xmu = 0" -> "A_3e-05_m_Gamma_1.21_xmu_0")."""
+    return "_".join("".join(c if c.isalnum() or c in ".-" else " " for c in label).split())
 
 
 # ---- helpers ----------------------------------------------------------------------------------

@@ -34,6 +34,13 @@ def test_ensemble_and_frictional_runs_write_every_figure_and_the_summary(make_ru
     assert on_disk == summary
     groups = {g["label"]: g for g in summary["groups"]}
     assert len(groups) == 2
+    # and one summary.json per ensemble, with that ensemble alone
+    per = sorted((out / "ensembles").glob("*/summary.json"))
+    assert len(per) == 2
+    for path, group in zip(per, summary["groups"]):
+        with open(path) as fh:
+            one = json.load(fh)
+        assert one["groups"] == [group] and one["runs"] == group["runs"] and one["n_runs"] == group["n_runs"]
     ens = next(g for g in summary["groups"] if g["n_runs"] == 2)
     fric = next(g for g in summary["groups"] if g["parameters"]["xmu"] == 0.1)
     for g in (ens, fric):
