@@ -23,6 +23,7 @@ import time
 import numpy as np
 
 from .config import Config
+from .run.progress import progress_bar, track
 
 PAPER_N = 20000
 PAPER_BOX = 0.004
@@ -187,11 +188,12 @@ def run_cases(packing: dict, xmus, steps: int, warmup: int, rounds: int, arch: s
     timed steps in ``rounds`` rounds (:func:`combine_rounds`); with ``lammps_skin`` [particle
     diameters], each of our rounds is followed by a LAMMPS round on the same state, and the result
     holds ``lammps`` (its combined rounds), ``ratio`` (LAMMPS ms/step over ours) and
-    ``round_ratios``."""
+    ``round_ratios``. Each case shows a progress bar over its rounds (on a terminal)."""
     rows = []
     for xmu in xmus:
         ours_rounds, lammps_rounds = [], []
-        for k in round_steps(steps, rounds):
+        what = f"xmu = {xmu:g}: rounds (setup, warm-up, timed steps{', then LAMMPS' if lammps_skin is not None else ''})"
+        for k in track(round_steps(steps, rounds), what):
             ours = time_engine(packing, xmu, k, warmup, arch, threads)
             ours_rounds.append(ours)
             if lammps_skin is not None:
@@ -209,12 +211,14 @@ def run_cases(packing: dict, xmus, steps: int, warmup: int, rounds: int, arch: s
 
 def run_scaling(sizes, steps: int, warmup: int, arch: str, threads: int, log, progress=None) -> list[dict]:
     """xmu = 0 on packings of about each N in ``sizes`` (tiled beyond 20000), with fewer steps for
-    larger N (``steps`` x 20000 / N / 4, at least 50), each with the process' peak RSS after it."""
+    larger N (``steps`` x 20000 / N / 4, at least 50), each with the process' peak RSS after it
+    (a spinner with the elapsed time while each one runs, on a terminal)."""
     out = []
     for n in sizes:
         pk = packing_for(n, min(n, PAPER_N), arch, threads, log, progress)
-        res = time_engine(pk, 0.0, max(50, steps * PAPER_N // max(n, 1) // 4), max(1, warmup // 4), arch, threads,
-                          keep_state=False)
+        k = max(50, steps * PAPER_N // max(n, 1) // 4)
+        with progress_bar(f"N = {n}: compile, warm-up and {k} timed steps"):
+            res = time_engine(pk, 0.0, k, max(1, warmup // 4), arch, threads, keep_state=False)
         del pk
         res["peak_rss_bytes"] = peak_rss_bytes()
         out.append(res)

@@ -32,15 +32,28 @@ FIGURE_FILES = {
 
 
 def draw_figures(wanted, results, ensembles, out_dir, lindemann, lag_used, fit_window, dws_model,
-                 field_frames, field_bins, notes) -> tuple[dict, dict]:
+                 field_frames, field_bins, notes, track=None) -> tuple[dict, dict]:
     """Draw the ``wanted`` figures into ``out_dir``; returns (written: name -> [png, pdf],
-    skipped: name -> reason). ``results``: one :class:`~.summary.EnsembleResult` per ensemble."""
+    skipped: name -> reason). ``results``: one :class:`~.summary.EnsembleResult` per ensemble;
+    track: ``track(items, description)`` iterates over the figure names as they are drawn
+    (default plain iteration)."""
     written, skipped = {}, {}
 
     def stem(name):
         return os.path.join(out_dir, FIGURE_FILES[name])
 
-    if "phi" in wanted:
+    with_msd = [r for r in results if r.msd is not None]
+    names = [name for name in FIGURES if name in wanted]
+    for name in (names if track is None else track(names, "figures")):
+        _draw(name, written, skipped, stem, results, ensembles, with_msd, lindemann, lag_used, fit_window, dws_model,
+              field_frames, field_bins, notes)
+    return written, skipped
+
+
+def _draw(name, written, skipped, stem, results, ensembles, with_msd, lindemann, lag_used, fit_window, dws_model,
+          field_frames, field_bins, notes) -> None:
+    """Draw the figure ``name`` into ``written`` (or say in ``skipped`` why not)."""
+    if name == "phi":
         entries = [fg.PhiEntry(label=r.label, index=r.index, n_runs=len(r.ensemble.runs), time=r.phi.time,
                                mean=r.phi.mean, error=r.phi.error)
                    for r in results if r.phi is not None and len(r.phi.time) >= 2]
@@ -54,8 +67,7 @@ def draw_figures(wanted, results, ensembles, out_dir, lindemann, lag_used, fit_w
         else:
             skipped["profile"] = "no stored frames to compute the solid-fraction profile from"
 
-    with_msd = [r for r in results if r.msd is not None]
-    if "msd" in wanted:
+    if name == "msd":
         entries = []
         plain = [r for r in with_msd if not r.params.xmu and not r.params.dense_start]
         for r in plain or with_msd:
@@ -69,7 +81,7 @@ def draw_figures(wanted, results, ensembles, out_dir, lindemann, lag_used, fit_w
         else:
             skipped["msd"] = "no MSD curves (no /observables/msd and fewer than 3 frames)"
 
-    if "rmsd" in wanted:
+    if name == "rmsd":
         rot = [r for r in with_msd if r.msd.has_rotation()]
         if rot:
             entries, inset = _msd_rmsd_entries(rot, with_msd)
@@ -77,7 +89,7 @@ def draw_figures(wanted, results, ensembles, out_dir, lindemann, lag_used, fit_w
         else:
             skipped["rmsd"] = "no run with rotation (all runs frictionless, xmu = 0, or no rotational MSD recorded)"
 
-    if "parameter" in wanted:
+    if name == "parameter":
         points = _parameter_points(results)
         if len(points) >= 2:
             requested = [pt for pt in points if _same_window(pt.window, fit_window)]
@@ -91,7 +103,7 @@ def draw_figures(wanted, results, ensembles, out_dir, lindemann, lag_used, fit_w
         else:
             skipped["parameter"] = "needs at least two waiting times with a packing fraction and an MSD at the fixed lag"
 
-    if "fields" in wanted:
+    if name == "fields":
         field, title, reason = _field(ensembles, field_frames, field_bins)
         if field is not None:
             written["fields"] = fg.figure_fields(field, stem("fields"), title)
@@ -100,14 +112,13 @@ def draw_figures(wanted, results, ensembles, out_dir, lindemann, lag_used, fit_w
         else:
             skipped["fields"] = reason
 
-    if "dws" in wanted:
+    if name == "dws":
         entries = [fg.G1Entry(label=r.label, index=r.index, lags=r.g1.lags, waiting_times=r.g1.waiting_times, g1=r.g1.g1)
                    for r in results if r.g1 is not None]
         if entries:
             written["dws"] = fg.figure_dws(entries, stem("dws"), dws_model.describe())
         else:
             skipped["dws"] = "no MSD curves to predict g1 from"
-    return written, skipped
 
 
 def _msd_rmsd_entries(rot, with_msd):

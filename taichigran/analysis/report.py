@@ -50,7 +50,8 @@ DEFAULT_DWS = {"geometry": "backscattering", "wavelength": 532e-9, "refractive_i
 
 # ---- the analysis --------------------------------------------------------------------------------
 def analyze(run_dirs, out_dir=None, figures="all", msd_lag: float = 0.1, fit_window=(0.5, None),
-            dws: dict | None = None, error: str = "stderr", field_frames: int = 10, field_bins: int = 16) -> dict:
+            dws: dict | None = None, error: str = "stderr", field_frames: int = 10, field_bins: int = 16,
+            track=None) -> dict:
     """Analyse runs, write the figures and ``summary.json`` to ``out_dir``; return the summary.
 
     run_dirs: run directories (or trajectory.h5 files, or LAMMPS dumps as :class:`~.dump.DumpRun`); out_dir: default RUN_DIR/analysis for
@@ -59,7 +60,9 @@ def analyze(run_dirs, out_dir=None, figures="all", msd_lag: float = 0.1, fit_win
     fit_window (lo, hi) [s] of the exponent fits (paper dt > 0.5 s); dws: parameters of
     :class:`~taichigran.analysis.dws.DWS` (default backscattering, 532 nm, n = 1, gamma = 2);
     error: "stderr" or "bootstrap" across runs; field_frames: the last frames averaged in
-    the velocity fields; field_bins: bins across x."""
+    the velocity fields; field_bins: bins across x; track: ``track(items, description)``
+    iterates over the runs read, the ensembles summarized and the figures drawn, showing the
+    progress (such as :func:`taichigran.run.progress.track`; default plain iteration)."""
     if isinstance(run_dirs, (str, os.PathLike, DumpRun)):
         run_dirs = [run_dirs]
     run_dirs = [p if isinstance(p, DumpRun) else os.fspath(p) for p in run_dirs]
@@ -72,7 +75,8 @@ def analyze(run_dirs, out_dir=None, figures="all", msd_lag: float = 0.1, fit_win
     dws_model = DWS(**dws_params)
     averager = EnsembleAverage(error=error)
 
-    runs = [load_run(p) for p in run_dirs]
+    track = track or (lambda items, description: items)
+    runs = [load_run(p) for p in track(run_dirs, "reading runs")]
     if out_dir is None:
         dirs = [r.data.directory for r in runs]
         out_dir = os.path.join(dirs[0] if len(dirs) == 1 else os.path.commonpath([os.path.abspath(d) for d in dirs]), "analysis")
@@ -89,9 +93,10 @@ def analyze(run_dirs, out_dir=None, figures="all", msd_lag: float = 0.1, fit_win
     diameter = next((r.diameter for r in runs if r.diameter), None)
     lind = lindemann_msd(diameter) if diameter else None
     lag_used = fixed_lag(runs, msd_lag, notes)
-    results = [summarize(i, g, averager, lag_used, fit_window, dws_model, notes) for i, g in enumerate(groups)]
+    results = [summarize(i, g, averager, lag_used, fit_window, dws_model, notes)
+               for i, g in track(list(enumerate(groups)), "ensembles")]
     written, skipped = draw_figures(wanted, results, groups, out_dir, lind, lag_used, fit_window, dws_model,
-                                    field_frames, field_bins, notes)
+                                    field_frames, field_bins, notes, track)
     notes = list(dict.fromkeys(notes))  # unique, in order
 
     summary = {

@@ -33,6 +33,7 @@ def add_arguments(p) -> None:
     p.add_argument("--lstar", type=float, default=None, metavar="M", help="transport mean free path l* [m] (transmission)")
     p.add_argument("--dws-c", type=float, default=None, metavar="C", help="C [1/m^2] (linear geometry)")
     p.add_argument("--field-frames", type=int, default=10, metavar="K", help="frames averaged in the velocity fields")
+    p.add_argument("--quiet", action="store_true", help="no progress bars")
     d = p.add_argument_group("LAMMPS dumps", "a dump has no container motion and no recorded observables: the "
                              "packing fractions and the MSD are computed from its snapshots")
     d.add_argument("--dt", type=float, default=None, metavar="S", help="the LAMMPS time step [s] (required for dumps)")
@@ -58,9 +59,13 @@ def dws_parameters(args) -> dict:
 
 
 def run(args) -> int:
+    from ..run.progress import track
     from ..sweep.analysis import expand_run_dirs
 
-    runs = [dump_run(path, args) if is_dump(path) else path for path in expand_run_dirs(args.run_dirs)]
+    paths = expand_run_dirs(args.run_dirs)
+    dumps = {path: dump_run(path, args)
+             for path in track([p for p in paths if is_dump(p)], "reading LAMMPS dumps", quiet=args.quiet)}
+    runs = [dumps.get(path, path) for path in paths]
     if all(isinstance(r, str) for r in runs):
         given = [f"--{name.replace('_', '-')}" for name in ("dt", "amplitude", "frequency", "box", "waiting_times")
                  if getattr(args, name) is not None]
@@ -68,7 +73,7 @@ def run(args) -> int:
             raise InputError(f"{', '.join(given)}: only for LAMMPS dumps, and no RUN_DIR is one")
     return analyze_and_report(runs, out_dir=args.out, figures=args.figures, msd_lag=args.msd_lag,
                               fit_window=(args.fit_min, args.fit_max), dws=dws_parameters(args), error=args.error,
-                              field_frames=args.field_frames)
+                              field_frames=args.field_frames, quiet=args.quiet)
 
 
 def is_dump(path) -> bool:
@@ -102,18 +107,20 @@ def dump_run(path, args):
     return DumpRun(path, dt=args.dt, motion=motion, box=box, waiting_times=tws)
 
 
-def analyze_and_report(run_dirs, **options) -> int:
+def analyze_and_report(run_dirs, quiet: bool = False, **options) -> int:
     """:func:`taichigran.analysis.report.analyze` on checked run directories (and
-    :class:`~taichigran.analysis.dump.DumpRun` dumps), then a list of what it wrote on stdout.
-    ``options``: analyze's keyword arguments (its defaults where absent)."""
+    :class:`~taichigran.analysis.dump.DumpRun` dumps), with progress bars unless ``quiet``, then
+    a list of what it wrote on stdout. ``options``: analyze's keyword arguments (its defaults
+    where absent)."""
     from ..analysis.report import analyze
     from ..io.run_files import check_run_directory
+    from ..run.progress import track
 
     for path in run_dirs:
         if isinstance(path, str):
             check_run_directory(path)
     try:
-        summary = analyze(run_dirs, **options)
+        summary = analyze(run_dirs, track=lambda items, what: track(items, what, quiet=quiet), **options)
     except OSError as exc:  # writing the figures or summary.json
         raise InputError(f"cannot write {exc.filename or 'the output'}: {exc.strerror or exc}") from None
     out = summary["out_dir"]

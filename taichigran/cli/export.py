@@ -17,6 +17,7 @@ def add_arguments(p) -> None:
     p.add_argument("--format", required=True, choices=tuple(FORMATS))
     p.add_argument("--out", metavar="FILE", help="output file (default RUN/trajectory.dump, .xyz or .gsd)")
     p.add_argument("--frames", metavar="SEL", help="all (default), K, or A:B[:C] (python slice of frame indices)")
+    p.add_argument("--quiet", action="store_true", help="no progress bar")
 
 
 def parse_frames(text: str | None, n: int):
@@ -41,6 +42,7 @@ def run(args) -> int:
     from ..io.export import FORMATS, export_trajectory
     from ..io.h5md import TrajectoryReader
     from ..io.run_files import check_run_directory
+    from ..run.progress import track
 
     check_run_directory(args.run)
     with TrajectoryReader(args.run) as tr:
@@ -48,6 +50,7 @@ def run(args) -> int:
             raise InputError(f"{tr.path} holds no frames")
         frames = parse_frames(args.frames, tr.n_frames)
         out = args.out or os.path.join(os.path.dirname(os.path.abspath(tr.path)), "trajectory" + FORMATS[args.format])
-        count = export_trajectory(tr, frames, out, args.format)
+        count = export_trajectory(tr, frames, out, args.format,
+                                  track=lambda items, what: track(items, what, quiet=args.quiet))
     print(f"exported {count} frame(s) of {tr.path} -> {out} ({args.format})")
     return ExitCode.OK

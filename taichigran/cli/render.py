@@ -141,8 +141,7 @@ def _write_png(path: str, image) -> None:
 
 
 def _consume(images, total: int, progress: bool) -> None:
-    from ..render.video import _progress
+    from ..run.progress import track
 
-    with _progress(progress, total, "rendering") as advance:
-        for _ in images:
-            advance()
+    for _ in track(images, "rendering", total=total, quiet=not progress):
+        pass

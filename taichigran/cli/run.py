@@ -52,12 +52,12 @@ def finish(result, analyze: bool, quiet: bool) -> int:
         print(f"taichigran: {result.message}; continue with: taichigran resume {result.directory}", file=sys.stderr)
         return ExitCode.INTERRUPTED
     if result.status == "done" and analyze:
-        analyze_after_run(result.directory)
+        analyze_after_run(result.directory, quiet)
     return ExitCode.OK
 
 
-def analyze_after_run(directory: str) -> None:
-    """``taichigran analyze DIRECTORY`` with its defaults. Whatever goes wrong in it is reported
+def analyze_after_run(directory: str, quiet: bool = False) -> None:
+    """``taichigran analyze DIRECTORY`` with its defaults (no progress bars when ``quiet``). Whatever goes wrong in it is reported
     in one line (a bug: its traceback goes to log.txt) and does not change the run's exit code:
     the run itself is complete."""
     from .analyze import analyze_and_report
@@ -65,7 +65,7 @@ def analyze_after_run(directory: str) -> None:
     from ..errors import InputError
 
     try:
-        code = analyze_and_report([directory])
+        code = analyze_and_report([directory], quiet=quiet)
     except ImportError as exc:
         print(f"taichigran: the analysis is not available ({one_line(exc)}); the run itself is complete", file=sys.stderr)
         return

@@ -51,10 +51,12 @@ def writer(fmt: str):
     raise InputError(f"unknown export format {fmt!r} (one of {', '.join(FORMATS)})")
 
 
-def export_trajectory(tr, indices, out: str, fmt: str) -> int:
+def export_trajectory(tr, indices, out: str, fmt: str, track=None) -> int:
     """Write the frames ``indices`` of the open trajectory ``tr`` to ``out`` in format ``fmt``
     (one of :data:`FORMATS`), atomically (a temporary file renamed into place). Returns the
-    number of frames written; InputError for an unknown format or an unwritable file."""
+    number of frames written; InputError for an unknown format or an unwritable file.
+    track: ``track(items, description)`` iterates over the frame indices as they are written
+    (such as :func:`taichigran.run.progress.track`; default plain iteration)."""
     write = writer(fmt)
     frames = list(indices)
     folder = os.path.dirname(os.path.abspath(out))
@@ -62,7 +64,7 @@ def export_trajectory(tr, indices, out: str, fmt: str) -> int:
         raise InputError(f"cannot write {out}: {folder} is not a writable directory")
     tmp = out + ".tmp"
     try:
-        write(tmp, trajectory_frames(tr, frames))
+        write(tmp, trajectory_frames(tr, frames if track is None else track(frames, f"exporting ({fmt})")))
         os.replace(tmp, out)
     except OSError as exc:
         raise InputError(f"cannot write {out}: {exc.strerror or exc}") from None

@@ -7,6 +7,7 @@ import os
 import numpy as np
 
 from ..errors import InputError
+from ..run.progress import progress_bar
 
 VIDEO_SUFFIXES = (".mp4", ".mkv", ".mov", ".avi", ".webm", ".gif")
 
@@ -22,7 +23,8 @@ def check_video_path(path: str) -> str:
 def write_video(path: str, images, fps: float = 10.0, total: int | None = None, progress: bool = True,
                 description: str = "rendering") -> int:
     """Write the (H,W,3) uint8 images of the iterable ``images`` to ``path`` at ``fps`` frames per
-    second, with a progress bar over ``total`` frames; returns the number of frames written.
+    second, with a progress bar over ``total`` frames (:func:`~taichigran.run.progress.progress_bar`:
+    none when ``progress`` is False or stderr is not a terminal); returns the number of frames written.
     MP4 and the other ffmpeg formats need an even width and height (H.264, yuv420p)."""
     suffix = check_video_path(path)
     if not fps > 0:
@@ -44,37 +46,15 @@ def write_video(path: str, images, fps: float = 10.0, total: int | None = None, 
                                     pixelformat="yuv420p", ffmpeg_log_level="error")
     count = 0
     try:
-        with _progress(progress, total, description) as advance:
+        with progress_bar(description, total, quiet=not progress) as bar:
             for image in images:
                 image = np.asarray(image)
                 if suffix != ".gif" and (image.shape[0] % 2 or image.shape[1] % 2):
                     raise InputError(f"video frames need an even width and height, got {image.shape[1]}x{image.shape[0]}")
                 writer.append_data(image)
                 count += 1
-                advance()
+                bar.advance()
     finally:
         writer.close()
     return count
 
-
-class _progress:
-    """A rich progress bar (or nothing) as a context manager yielding an ``advance()`` function."""
-
-    def __init__(self, enabled: bool, total: int | None, description: str):
-        self.enabled, self.total, self.description = enabled, total, description
-        self._bar = None
-
-    def __enter__(self):
-        if not self.enabled:
-            return lambda: None
-        from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeRemainingColumn
-
-        self._bar = Progress(TextColumn("{task.description}"), BarColumn(), MofNCompleteColumn(), TimeRemainingColumn(),
-                             transient=False)
-        self._bar.__enter__()
-        task = self._bar.add_task(self.description, total=self.total)
-        return lambda: self._bar.advance(task)
-
-    def __exit__(self, *exc):
-        if self._bar is not None:
-            self._bar.__exit__(*exc)

@@ -38,7 +38,7 @@ from ..config import Config, config_from_toml
 from ..errors import ExitCode, InputError, SimulationError
 from .directory import RunDirectoryLock, check_output_dir, load_run_config, prepare_output_dir
 from .plan import Plan, record_throughput
-from .progress import Progress, RunLog
+from .progress import COMPILING, Progress, RunLog
 
 
 
@@ -281,7 +281,7 @@ class Run:
             self.log(f"insert: {sim.n} particles placed in {time.monotonic() - t0:.2f} s")
             if self._signal is not None:
                 raise KeyboardInterrupt
-            self.progress.start("settle", total=cfg.settle.max_time)
+            self.progress.start("settle", total=cfg.settle.max_time, note=COMPILING)
             t0 = time.monotonic()
 
             def on_settle(t, ke):
@@ -332,7 +332,8 @@ class Run:
         sim, plan = self.sim, self.plan
         end = plan.shake_steps
         step = int(sim.shaking_steps)
-        self.progress.start("shake", total=end, completed=step)
+        first_steps = not self._fresh or self._initial is not None  # no settling compiled the kernels
+        self.progress.start("shake", total=end, completed=step, note=COMPILING if first_steps else "")
         every = self.cfg.output.checkpoint_every
         t_phase = time.monotonic()
         last_ck = t_phase

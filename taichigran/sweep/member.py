@@ -41,7 +41,8 @@ class StatusProgress:
     def echo(self, message: str) -> None:
         print(message, flush=True)
 
-    def start(self, phase: str, total=None, completed: float = 0.0) -> None:
+    def start(self, phase: str, total=None, completed: float = 0.0, note: str = "") -> None:
+        """``note`` (a display hint) is not written."""
         self._phase, self._total = phase, total
         self._report(completed=completed, t=0.0 if phase != "shake" else None, force=True)
 

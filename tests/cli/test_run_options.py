@@ -62,7 +62,7 @@ def test_resume_does_what_the_run_was_started_with(monkeypatch, tmp_path, resume
 
     monkeypatch.setattr(runner, "Run", FakeRun)
     calls = []
-    monkeypatch.setattr(run_cmd, "analyze_after_run", calls.append)
+    monkeypatch.setattr(run_cmd, "analyze_after_run", lambda directory, quiet=False: calls.append(directory))
     assert main(["run", "quick", "--no-analyze", "--quiet", "--out", str(tmp_path / "r")]) == 0
     assert FakeRun.created.output.analyze is False and "analyze = false" in FakeRun.created.to_toml()
     assert calls == []
