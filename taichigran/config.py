@@ -482,6 +482,17 @@ def presets_dir() -> str:
     return os.path.join(os.path.dirname(here), "presets")
 
 
+def bundled_presets() -> dict[str, str]:
+    """{name: path} of the bundled run presets in :func:`presets_dir`, by name (the sweep files
+    beside them left out)."""
+    import glob
+
+    from .sweep.spec import is_sweep_file  # sweep.spec imports this module
+
+    paths = sorted(glob.glob(os.path.join(presets_dir(), "*.toml")))
+    return {os.path.splitext(os.path.basename(p))[0]: p for p in paths if not is_sweep_file(p)}
+
+
 def resolve_preset_path(path) -> str:
     path = os.fspath(path)
     if os.path.exists(path):

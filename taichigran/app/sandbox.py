@@ -16,7 +16,11 @@ arrows     orbit the camera           + / -  zoom; left-drag in the view also or
 
 The panel has sliders for the shaking amplitude and frequency and the pair and wall friction
 (applied live; a friction the time step cannot resolve is refused, with the reason shown), and
-shows t, phi (centres' bounding box, the paper's definition), Gamma and the speed.
+shows t, phi (centres' bounding box, the paper's definition), Gamma and the speed. Below it,
+live plots (:mod:`taichigran.app.plots`) of phi(t), the paper's definition beside the
+box-independent bulk one, and of the kinetic energy; the "presets" window rebuilds the
+simulation from any bundled preset (its particles, box and parameters; the device settings of
+the command line are kept).
 Needs a display (or Xvfb) and a Vulkan device; without a display it says so and points to
 ``taichigran render``.
 """
@@ -40,6 +44,7 @@ from ..render.scene import CutPlane, Scene
 
 CUTS = ("none", "y", "x", "z")  # cut planes at mid-box, removing the side that faces the default camera
 PANEL_WIDTH = 0.27  # fraction of the window
+PRESETS_WIDTH = 0.17  # the presets window, at the top right
 
 
 def has_display() -> bool:
@@ -67,7 +72,7 @@ def run_sandbox(args) -> int:
         raise InputError(f"the sandbox needs a Vulkan device for its GGUI window ({reason}); install a driver "
                          "(e.g. apt-get install mesa-vulkan-drivers) or use taichigran render RUN_DIR")
     sandbox = Sandbox(cfg, size=size, screenshots=args.screenshots, steps_per_frame=args.steps_per_frame,
-                      max_frames=args.frames)
+                      max_frames=args.frames, name=os.path.splitext(os.path.basename(args.preset))[0])
     return sandbox.run()
 
 
@@ -77,11 +82,19 @@ class Sandbox:
     cfg: the resolved Config; size: window (width, height) [pixels]; screenshots: folder for
     P; steps_per_frame: time steps between redraws (0 = adapt: step for as long as a redraw takes,
     at least 1/30 s); max_frames: stop after this many redraws (0 = until the window is closed);
-    log: where action messages go (one line each).
+    log: where action messages go (one line each); name: the preset's name; plots: the
+    :class:`~taichigran.app.plots.LivePlots` sampled after every redraw's steps.
     """
 
-    def __init__(self, cfg, size=(1280, 800), screenshots=".", steps_per_frame=0, max_frames=0, log=None):
+    def __init__(self, cfg, size=(1280, 800), screenshots=".", steps_per_frame=0, max_frames=0, log=None,
+                 name="", plots=None):
+        from ..config import bundled_presets
+        from .plots import LivePlots
+
         self.cfg0 = cfg
+        self.name = name
+        self.presets = bundled_presets()
+        self.plots = plots if plots is not None else LivePlots()
         self.size = tuple(size)
         self.screenshots = os.path.abspath(screenshots)
         self.fixed_steps = int(steps_per_frame)
@@ -105,12 +118,37 @@ class Sandbox:
             self.sim.close()
         self.sim = Simulation(self.cfg0)
         protocol.insert_particles(self.sim)
+        self.plots.clear()
         self.phase = "settling"
         self.reference = None
         self.rate = 0.0
         c = self.cfg0
         self.amplitude, self.frequency = c.shaking.amplitude, c.shaking.frequency
         self.xmu, self.wall_xmu = c.contact.xmu, c.wall.xmu
+
+    def pick_preset(self, name: str) -> None:
+        """Rebuild the simulation from the bundled preset ``name`` (keeping run.arch and
+        run.threads: Taichi runs once per process); the reason in the panel when it is invalid."""
+        from ..config import load_preset
+
+        run = self.cfg0.run
+        try:
+            cfg = load_preset(self.presets[name], overrides={"run.arch": run.arch, "run.threads": run.threads})
+        except InputError as exc:
+            self.message = f"preset {name}: {exc}"
+            self.log(self.message)
+            return
+        self.cfg0, self.name = cfg, name
+        self.reset()
+        self.fit_view()
+        self.log(f"preset {name}: {self.sim.n} spheres in a {' x '.join(f'{v * 1e3:.3g}' for v in self.sim.box)} mm box")
+
+    def fit_view(self) -> None:
+        """Point the camera at the whole box (up to the insertion height while settling)."""
+        box = np.asarray(self.cfg0.box.size, float)
+        upper = np.array([box[0], box[1], max(box[2], self.sim.lid_height)])
+        width, height = self.size
+        self.camera = fit_camera("iso", np.zeros(3), upper, (1 - PANEL_WIDTH) * width / height, fov=30.0)
 
     def start_shaking(self):
         try:
@@ -138,6 +176,7 @@ class Sandbox:
         if not self.fixed_steps:  # step at least as long as a redraw takes, and at least 1/30 s
             target = max(1 / 30, self.draw_time)
             self.steps = int(min(max(self.steps * min(max(target / max(elapsed, 1e-9), 0.5), 2.0), 1), 200000))
+        self.plots.sample(self.sim)
         if self.phase == "settling" and protocol.at_rest(self.sim):
             self.log(f"settled after {self.sim.time:.4g} s")
             self.start_shaking()
@@ -261,8 +300,14 @@ class Sandbox:
             if w.button("screenshot (P)"):
                 self.key("p")
             w.text("arrows / drag: orbit   + -: zoom")
+            for line in self.plots.legend():
+                w.text(line)
             if self.message:
                 w.text(self.message[:160], color=(0.8, 0.1, 0.1))
+        with gui.sub_window("presets", 1.0 - PRESETS_WIDTH, 0.0, PRESETS_WIDTH, 0.05 + 0.045 * len(self.presets)) as w:
+            for name in self.presets:
+                if w.button(("> " if name == self.name else "") + name):
+                    self.pick_preset(name)
 
     def orbit_with_mouse(self):
         import taichi as ti
@@ -286,10 +331,8 @@ class Sandbox:
 
         init_taichi(self.cfg0.run.arch, self.cfg0.run.threads)
         self.reset()
-        box = np.asarray(self.cfg0.box.size, float)
-        upper = np.array([box[0], box[1], max(box[2], self.sim.lid_height)])
+        self.fit_view()
         width, height = self.size
-        self.camera = fit_camera("iso", np.zeros(3), upper, (1 - PANEL_WIDTH) * width / height, fov=30.0)
         self._drag = None
         self.want_screenshot = False
         frames = 0
@@ -315,6 +358,7 @@ class Sandbox:
                            radius_scale=h / w if aspect_bug else scale0)
                 canvas.set_background_color((0.96, 0.96, 0.97))
                 canvas.scene(ti_scene)
+                self.plots.draw(canvas, lower=(0.005, 0.01), upper=(PANEL_WIDTH - 0.005, 0.36))
                 self.panel(self.window.get_gui(), frame)
                 if self.want_screenshot:
                     self.screenshot()

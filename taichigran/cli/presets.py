@@ -2,9 +2,6 @@
 
 from __future__ import annotations
 
-import glob
-import os
-
 from ..errors import ExitCode, InputError
 from ..run.progress import format_seconds
 
@@ -17,13 +14,11 @@ def add_arguments(p) -> None:
 
 
 def run(args) -> int:
-    from ..config import load_preset, presets_dir
+    from ..config import bundled_presets, load_preset, presets_dir
     from ..run.plan import Plan, seconds_per_step
-    from ..sweep.spec import is_sweep_file
 
     rows, last_valid = [], None  # the footer names the estimate's source for the last valid preset
-    for path in [p for p in sorted(glob.glob(os.path.join(presets_dir(), "*.toml"))) if not is_sweep_file(p)]:
-        name = os.path.splitext(os.path.basename(path))[0]
+    for name, path in bundled_presets().items():
         try:
             cfg = load_preset(path)
             plan = Plan.from_config(cfg)

@@ -108,3 +108,69 @@ def test_sandbox_without_display_points_to_render(tmp_path):
     assert proc.returncode == 2
     err = proc.stderr.strip().splitlines()
     assert len(err) == 1 and "no display" in err[0] and "taichigran render" in err[0]
+
+
+def _small_sandbox(**kw):
+    from taichigran.app.plots import LivePlots
+    from taichigran.app.sandbox import Sandbox
+    from taichigran.config import load_preset
+
+    cfg = load_preset(PRESET, overrides={"particles.count": 120, "box.size": [0.0012, 0.0012, 0.0012]})
+    sandbox = Sandbox(cfg, steps_per_frame=300, log=lambda text: None, name="small",
+                      plots=LivePlots(capacity=50, phi_cost_share=0.0), **kw)
+    sandbox.reset()
+    return sandbox
+
+
+def test_sandbox_plots_hold_phi_and_kinetic_energy_of_each_update():
+    from taichigran.analysis.packing import PackingFraction
+    from taichigran.model.box import Box
+
+    sandbox = _small_sandbox()
+    sim, expected = sandbox.sim, []
+    try:
+        for _ in range(6):
+            sandbox.advance()
+            s = sim.get_state()
+            x, r, m = s["position"], s["radius"], s["mass"]
+            solid = np.sum(4.0 / 3.0 * np.pi * r**3)
+            centers = solid / np.prod(x.max(axis=0) - x.min(axis=0))
+            kinetic = np.sum(0.5 * m * np.sum(s["velocity"] ** 2, axis=1)) + np.sum(
+                0.5 * 0.4 * m * r**2 * np.sum(s["angular_velocity"] ** 2, axis=1))
+            ratio = kinetic / sim.n / (sim.cfg.particle_mass * abs(sim.cfg.gravity.g) * sim.cfg.particles.diameter)
+            lower, upper = sim.container_bounds()
+            bulk = PackingFraction().compute(x, r, Box(lower, upper)).bulk
+            expected.append((sim.time, centers, bulk, np.log10(ratio)))
+        t, centers, bulk, energy = map(np.array, zip(*expected))
+        plots = sandbox.plots
+        assert len(plots.phi) == len(plots.energy) == 6
+        np.testing.assert_allclose(plots.phi.time, t, rtol=1e-12)
+        np.testing.assert_allclose(plots.energy.time, t, rtol=1e-12)
+        np.testing.assert_allclose(plots.phi.values("centers"), centers, rtol=1e-9)
+        np.testing.assert_allclose(plots.phi.values("bulk"), bulk, rtol=1e-9)
+        np.testing.assert_allclose(plots.energy.values("log10_ratio"), energy, rtol=1e-6, atol=1e-9)
+        assert np.all(np.diff(t) > 0) and np.all((bulk > 0) & (bulk < 0.74))  # a bed being inserted: loose
+        legend = "\n".join(plots.legend())
+        assert f"{centers[-1]:.4f}" in legend and f"{bulk[-1]:.4f}" in legend and f"{energy[-1]:.2f}" in legend
+    finally:
+        sandbox.sim.close()
+
+
+def test_picking_a_preset_rebuilds_the_simulation_from_it():
+    from taichigran.config import bundled_presets, load_preset
+
+    sandbox = _small_sandbox()
+    try:
+        assert "quick" in sandbox.presets and not any(n.startswith("sweep") for n in sandbox.presets)
+        sandbox.advance()
+        assert sandbox.sim.n == 120 and len(sandbox.plots.energy) == 1
+        sandbox.pick_preset("quick")
+        quick = load_preset(bundled_presets()["quick"])
+        assert sandbox.name == "quick" and sandbox.phase == "settling"
+        assert sandbox.sim.n == quick.particles.count == 1500
+        np.testing.assert_array_equal(sandbox.sim.box, quick.box.size)
+        assert sandbox.cfg0.shaking.amplitude == quick.shaking.amplitude and sandbox.sim.time == 0.0
+        assert len(sandbox.plots.phi) == 0 and len(sandbox.plots.energy) == 0  # a new simulation, new curves
+        np.testing.assert_allclose(sandbox.camera.target[:2], np.asarray(quick.box.size[:2]) / 2, rtol=0.2)
+    finally:
+        sandbox.sim.close()
