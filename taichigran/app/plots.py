@@ -120,7 +120,7 @@ class Plot:
         corners = np.array([[x0, y0], [x1, y0], [x1, y1], [x0, y1]], np.float32)
         self._frame.from_numpy(np.stack([corners, np.roll(corners, -1, axis=0)], axis=1).reshape(8, 2))
 
-    def draw(self, canvas, time, curves, y_range, width: float = 0.0025) -> None:
+    def draw(self, canvas, time, curves, y_range, width: float = 0.005) -> None:
         """Draw ``curves`` (one (M,) array per colour) against ``time`` (M,)."""
         canvas.triangles(self._background, color=BACKGROUND)
         canvas.lines(self._frame, 0.0015, color=FRAME_COLOR)
@@ -166,9 +166,9 @@ class LivePlots:
         now = time.perf_counter() if now is None else now
         if now < self._next_phi:
             return
-        t0 = time.perf_counter()
         s = sim.get_state()
         lower, upper = sim.container_bounds()
+        t0 = time.perf_counter()  # the profile's cost (the state copy is the redraw's anyway)
         pf = PackingFraction().compute(s["position"], s["radius"], Box(lower, upper))
         self.phi.append(t, centers=pf.centers, bulk=pf.bulk)
         if self.phi_cost_share > 0:
@@ -198,7 +198,10 @@ class LivePlots:
         """Short text lines for the panel: what the curves are, their latest values and ranges."""
         lo, hi = self.phi_range
         elo, ehi = self.energy_range
+        t = self.energy.time
+        span = f"t = {t[0]:.3g}..{t[-1]:.3g} s" if len(t) else "no samples yet"
         return [
+            f"plots below: {span}",
             f"phi(t), plot {lo:.3f}..{hi:.3f}:",
             f"  centres' box (paper, red) {self.phi.latest('centers'):.4f}",
             f"  bulk plateau (blue) {self.phi.latest('bulk'):.4f}",

@@ -41,6 +41,7 @@ from ..render.camera import fit_camera
 from ..render.colors import COLOR_MODES, color_values, colormap, value_range
 from ..render.frames import Frame
 from ..render.scene import CutPlane, Scene
+from ..run.progress import COMPILING
 
 CUTS = ("none", "y", "x", "z")  # cut planes at mid-box, removing the side that faces the default camera
 PANEL_WIDTH = 0.27  # fraction of the window
@@ -108,6 +109,7 @@ class Sandbox:
         self.shots = 0
         self.sim = None
         self.draw_time = 0.0
+        self.compiling = False
 
     # ---- simulation ------------------------------------------------------------------------------
     def reset(self):
@@ -141,6 +143,8 @@ class Sandbox:
         self.cfg0, self.name = cfg, name
         self.reset()
         self.fit_view()
+        self.message = f"{name}: its first steps are slow, {COMPILING}"
+        self.compiling = True  # one redraw shows the message before the steps that compile
         self.log(f"preset {name}: {self.sim.n} spheres in a {' x '.join(f'{v * 1e3:.3g}' for v in self.sim.box)} mm box")
 
     def fit_view(self) -> None:
@@ -304,7 +308,8 @@ class Sandbox:
                 w.text(line)
             if self.message:
                 w.text(self.message[:160], color=(0.8, 0.1, 0.1))
-        with gui.sub_window("presets", 1.0 - PRESETS_WIDTH, 0.0, PRESETS_WIDTH, 0.05 + 0.045 * len(self.presets)) as w:
+        rows = (34 + 25 * len(self.presets)) / self.window.get_window_shape()[1]  # a title bar and buttons, in pixels
+        with gui.sub_window("presets", 1.0 - PRESETS_WIDTH, 0.0, PRESETS_WIDTH, min(1.0, rows)) as w:
             for name in self.presets:
                 if w.button(("> " if name == self.name else "") + name):
                     self.pick_preset(name)
@@ -349,8 +354,11 @@ class Sandbox:
                 for event in self.window.get_events(ti.ui.PRESS):
                     self.key(event.key)
                 self.orbit_with_mouse()
-                if not self.paused:
+                if not self.paused and not self.compiling:
                     self.advance()
+                    if self.message.endswith(COMPILING):
+                        self.message = ""
+                self.compiling = False
                 t_draw = time.perf_counter()
                 frame = self.frame()
                 w, h = self.window.get_window_shape()

@@ -1,5 +1,7 @@
 """The sandbox under a virtual display: it opens, answers its keys (screenshot, pause, colour
-mode, quit), keeps imgui.ini out of the working directory; without a display it says so."""
+mode, quit) and its presets window, draws its live plots, keeps imgui.ini out of the working
+directory; without a display it says so. Headless: the plot buffers hold phi and the kinetic
+energy of each update, and picking a preset rebuilds the simulation from it."""
 
 import os
 import queue
@@ -86,6 +88,16 @@ def test_sandbox_opens_and_answers_keys(xvfb_display, tmp_path):
         press("space", "paused")
         line = press("p", "screenshot saved to")
         press("space", "resumed")
+        press("space", "paused")  # no steps after the rebuild: the new box's kernels need not compile here
+        # the presets window (top right, one button per bundled preset, quick the last): a click rebuilds
+        from taichigran.app.sandbox import PRESETS_WIDTH
+        from taichigran.config import bundled_presets
+
+        names = list(bundled_presets())
+        x, y = int((1 - PRESETS_WIDTH) * 640) + 30, 35 + 23 * names.index("quick")
+        subprocess.run(["xdotool", "mousemove", "--window", window, str(x), str(y), "click", "1"], env=env,
+                       check=True, timeout=10)
+        assert "preset quick: 1500 spheres in a 1.69 x 1.69 x 1.69 mm box" in _wait_for(q, "preset quick", 120, seen)
         press("Escape", "sandbox closed")
         assert proc.wait(timeout=30) == 0
     finally:
@@ -98,6 +110,14 @@ def test_sandbox_opens_and_answers_keys(xvfb_display, tmp_path):
     image = np.asarray(Image.open(path))
     assert image.shape[:2] == (400, 640)
     assert len(np.unique(image.reshape(-1, image.shape[-1]), axis=0)) > 20  # spheres, box and panel, not blank
+    # the live plots in the lower left: white background, the phi (red, blue) and energy (green) curves
+    from taichigran.app.plots import BULK_COLOR, CENTERS_COLOR, ENERGY_COLOR
+    from taichigran.app.sandbox import PANEL_WIDTH
+
+    corner = image[int(0.63 * 400):, int(0.02 * 640):int((PANEL_WIDTH - 0.02) * 640), :3].astype(int)
+    for color in (CENTERS_COLOR, BULK_COLOR, ENERGY_COLOR, (1.0, 1.0, 1.0)):
+        near = np.abs(corner - np.round(255 * np.asarray(color))).max(axis=-1) <= 40
+        assert near.sum() >= 20, color
     assert not (tmp_path / "imgui.ini").exists()
 
 
