@@ -148,11 +148,16 @@ class Output:
 @dataclass
 class Initial:
     """Start from a saved run instead of insertion + settling: ``from`` is a run directory (or its
-    trajectory/checkpoint file); at_packing_fraction: take the first stored frame whose packing
-    fraction (centres' bounding box) reaches this value (0 = the last state)."""
+    trajectory file, checkpoint, LAMMPS data file or dump); at_packing_fraction > 0: the first
+    stored frame after shaking started at which the packing fraction crosses this value from
+    below (a trajectory or dump whose first shaking frame is already at or above it, or that
+    never reaches it, is refused); 0: the last state. packing_definition: the definition of
+    that packing fraction (centers: the paper's, surfaces, bulk, core; see
+    :mod:`taichigran.analysis.packing`)."""
 
     source: str = ""
     at_packing_fraction: float = 0.0
+    packing_definition: str = "centers"
 
 
 SECTIONS = {
@@ -174,6 +179,8 @@ _ALIASES = {("initial", "from"): "source"}
 _TOML_NAMES = {(s, attr): key for (s, key), attr in _ALIASES.items()}
 
 ARCHS = ("cpu", "gpu", "cuda", "vulkan", "metal", "opengl")
+#: the packing-fraction definitions (taichigran.analysis.packing), for initial.packing_definition
+PACKING_DEFINITIONS = ("centers", "surfaces", "bulk", "core")
 
 
 @dataclass
@@ -411,6 +418,9 @@ def validate(cfg: Config) -> None:
     _non_negative("initial.at_packing_fraction", cfg.initial.at_packing_fraction)
     if cfg.initial.at_packing_fraction >= 0.75:
         raise InputError("initial.at_packing_fraction must be below 0.75")
+    if cfg.initial.packing_definition not in PACKING_DEFINITIONS:
+        raise InputError(f"initial.packing_definition must be one of {', '.join(PACKING_DEFINITIONS)}, "
+                         f"got {cfg.initial.packing_definition!r}")
     # the particles must fit: the settled bed (random packing, phi ~ 0.6) inside the box
     mean_d3 = p.diameter**3 * (1 + 3 * (p.polydispersity**2 if p.distribution == "gaussian" else p.polydispersity**2 / 3))
     solid = p.count * math.pi * mean_d3 / 6

@@ -37,6 +37,7 @@ from .packing import (
     SolidFractionProfile,
     packing_fraction_centers,
     packing_fraction_surfaces,
+    packing_fraction_in_region,
     sphere_volume,
 )
 
@@ -66,6 +67,7 @@ __all__ = [
     "msd_from_frames",
     "packing_fraction_centers",
     "packing_fraction_surfaces",
+    "packing_fraction_in_region",
     "quaternion_to_matrix",
     "rotational_displacement",
     "sphere_volume",

@@ -137,22 +137,23 @@ DEFINITION_LABELS = {
     "centers": "centres' bounding box",
     "surfaces": "surfaces' bounding box",
     "bulk": "bulk plateau of $\\phi(z)$",
+    "core": "core, away from all boundaries",
 }
-DEFINITION_STYLES = {"centers": "-", "surfaces": "--", "bulk": ":"}
+DEFINITION_STYLES = {"centers": "-", "surfaces": "--", "bulk": ":", "core": "-."}
 
 
 def figure_packing_fraction(groups, stem: str) -> list:
     """phi(t), mean over each ensemble with its uncertainty band.
 
     groups: list of :class:`PhiEntry`. Panel (a): the paper's definition (centres'
-    bounding box); panel (b): the three definitions (present ones) for every ensemble."""
+    bounding box); panel (b): every definition present for every ensemble."""
     with style():
         fig = new_figure(DOUBLE, 2.7)
         ax_a, ax_b = fig.subplots(1, 2)
         for g in groups:
             _, color = family(g.index)
             t = np.asarray(g.time)
-            for ax, defs in ((ax_a, ("centers",)), (ax_b, ("centers", "surfaces", "bulk"))):
+            for ax, defs in ((ax_a, ("centers",)), (ax_b, tuple(DEFINITION_STYLES))):
                 for d in defs:
                     m = g.mean.get(d)
                     if m is None or not np.any(np.isfinite(m)):
@@ -168,7 +169,7 @@ def figure_packing_fraction(groups, stem: str) -> list:
             ax.set_xlabel(r"shaking time $t$ [s]")
             ax.set_ylabel(r"packing fraction $\phi$")
         ax_a.set_title("(a) centres' bounding box (paper)", loc="left")
-        ax_b.set_title("(b) the three definitions", loc="left")
+        ax_b.set_title("(b) all definitions", loc="left")
         legend(ax_a, loc="lower right")
         if not ax_a.lines:  # e.g. a one-layer bed: the centres' box has no volume
             ax_a.text(0.5, 0.5, "undefined (see summary.json)", transform=ax_a.transAxes, ha="center", color="0.4")

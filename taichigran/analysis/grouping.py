@@ -13,6 +13,7 @@ from dataclasses import asdict, dataclass, field
 
 import numpy as np
 
+from ..config import PACKING_DEFINITIONS
 from ..errors import InputError
 from ..model.msd import MSDResults
 from .data import RunData
@@ -21,7 +22,7 @@ from .msd import msd_from_frames
 from .packing import UNDEFINED_REASONS, PackingFraction
 
 #: the packing-fraction definitions of ``/observables/packing_fraction_*``
-DEFINITIONS = ("centers", "surfaces", "bulk")
+DEFINITIONS = PACKING_DEFINITIONS
 # configuration keys that do not change the physics of a run (ensemble members may differ in them)
 _RUNTIME_KEYS = {("run", "seed"), ("run", "arch"), ("run", "threads")}
 _RUNTIME_SECTIONS = {"output"}

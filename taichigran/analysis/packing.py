@@ -1,8 +1,14 @@
-"""Packing fraction, three definitions (MODEL.md section 6), and the z-profile of the solid fraction.
+"""Packing fraction, four definitions (MODEL.md section 6), and the z-profile of the solid fraction.
 
 - ``centers``: the paper's, solid volume over the volume of the bounding box of the centres;
 - ``surfaces``: the same box grown by each particle's radius (bounding box of the surfaces);
-- ``bulk``: the plateau of the z-profile of the local solid fraction, boundary layers excluded.
+- ``bulk``: the plateau of the z-profile of the local solid fraction, boundary layers excluded
+  at the floor and the free surface (the side walls' layers are inside its cross-section);
+- ``core``: the solid fraction of a central region away from all boundaries, the bulk's z range
+  and the container's x-y section shrunk by the same boundary layer at each side wall; the
+  spheres are counted by their centres (sum of the volumes of the spheres whose centre lies in
+  the region over the region's volume: unbiased for a homogeneous packing, exact for a lattice
+  whose cells tile the region). The one definition that does not depend on the box size.
 
 The profile is exact: each sphere contributes its intersection volume with each z-slab,
 V = pi [r^2 u - u^3/3] between u1 = clip(z_lo - z_c, -r, r) and u2 = clip(z_hi - z_c, -r, r),
@@ -41,6 +47,7 @@ UNDEFINED_REASONS = {
     "centers": "the centres' bounding box has no volume (the centres lie in one plane: a one-layer bed)",
     "surfaces": "the surfaces' bounding box has no volume",
     "bulk": "the solid-fraction profile has no bulk plateau (a bed too shallow)",
+    "core": "no central region away from the walls, floor and free surface (a box or bed too small)",
 }
 
 
@@ -85,6 +92,19 @@ def solid_volume_below(z, centers_z, radius) -> np.ndarray:
         u = np.clip(zz - zc[None, :], -r[None, :], r[None, :])
         res[start : start + chunk] = (np.pi * (r**2 * u - u**3 / 3.0 + 2.0 / 3.0 * r**3)).sum(axis=1)
     return out
+
+
+def packing_fraction_in_region(position, radius, lower, upper) -> float:
+    """Solid fraction of the region lower..upper (3,) [m], spheres counted by their centres:
+    sum of 4/3 pi r_i^3 over the centres inside, over the region's volume. position (N,3) [m],
+    radius (N,) or scalar [m]. NaN for a region without volume."""
+    pos, r, _ = _frames_and_radius(position, radius)
+    lo, hi = np.asarray(lower, float), np.asarray(upper, float)
+    volume = float(np.prod(hi - lo))
+    if not (np.all(hi > lo) and volume > 0):
+        return float("nan")
+    inside = np.all((pos[0] >= lo) & (pos[0] < hi), axis=1)
+    return float(sphere_volume(r[inside]).sum() / volume)
 
 
 class SolidFractionProfile(Compute):
@@ -185,7 +205,7 @@ class SolidFractionProfile(Compute):
 
 
 class PackingFraction(Compute):
-    """All three packing fractions of MODEL.md section 6 for one frame or a sequence of frames.
+    """The four packing fractions (module docstring) for one frame or a sequence of frames.
 
     Parameters
     ----------
@@ -200,7 +220,9 @@ class PackingFraction(Compute):
     of its bulk level (the median of the smoothed profile over bins above half its maximum).
     The bulk value is the exact solid volume between floor + boundary_layer and
     surface - boundary_layer over that slab's volume; for a bed shallower than
-    2 boundary_layer + 2 d the central half of floor..surface is used.
+    2 boundary_layer + 2 d the central half of floor..surface is used. The core region is that
+    z range times the container's x-y section less boundary_layer at each side wall (NaN when
+    less than two diameters are left across).
     """
 
     def __init__(self, boundary_layer: float = 3.0, bin_width: float | None = None):
@@ -225,13 +247,29 @@ class PackingFraction(Compute):
         self._surfaces = packing_fraction_surfaces(pos, r)
         bulk = np.empty(t)
         err = np.empty(t)
+        core = np.empty(t)
         ranges = np.empty((t, 2))
         profile = None
         for k in range(t):
             profile = SolidFractionProfile(self.bin_width).compute(pos[k], r, None if box is None else box[k])
             bulk[k], err[k], ranges[k] = _plateau(profile, self.boundary_layer)
+            core[k] = self._core(pos[k], r, None if box is None else box[k], ranges[k], profile.diameter)
         self._bulk, self._bulk_error, self._ranges, self._profile = bulk, err, ranges, profile
+        self._core_values = core
         return self._mark_computed()
+
+    def _core(self, pos, r, box, z_range, diameter) -> float:
+        """The core solid fraction of one frame (see the class docstring)."""
+        if not np.all(np.isfinite(z_range)):
+            return float("nan")
+        lo_xy = (pos[:, :2] - r[:, None]).min(axis=0) if box is None else np.asarray(box.lower, float)[:2]
+        hi_xy = (pos[:, :2] + r[:, None]).max(axis=0) if box is None else np.asarray(box.upper, float)[:2]
+        margin = self.boundary_layer * diameter
+        lo = np.array([lo_xy[0] + margin, lo_xy[1] + margin, z_range[0]])
+        hi = np.array([hi_xy[0] - margin, hi_xy[1] - margin, z_range[1]])
+        if np.any(hi[:2] - lo[:2] < 2 * diameter):
+            return float("nan")
+        return packing_fraction_in_region(pos, r, lo, hi)
 
     def _out(self, arr):
         return float(arr[0]) if self._single else arr
@@ -250,6 +288,12 @@ class PackingFraction(Compute):
     def bulk(self):
         """Bulk plateau of the solid-fraction profile: float or (T,) (NaN when the bed has no bulk)."""
         return self._out(self._bulk)
+
+    @result
+    def core(self):
+        """Central region away from every boundary, centres counted: float or (T,) (NaN when
+        there is no such region)."""
+        return self._out(self._core_values)
 
     @result
     def bulk_error(self):

@@ -3,7 +3,9 @@
 :func:`summarize` turns one :class:`~.grouping.Ensemble` into an :class:`EnsembleResult`: the
 packing fraction on a common time grid (:class:`PhiCurves`), the ensemble (r)MSD
 (:class:`EnsembleMSD`), the predicted DWS g1 (:class:`G1Curves`) and ``summary``, the JSON group
-(final phi, MSD at the fixed lag, exponents, plateau, regimes, MSD/rMSD, DWS decay times).
+(final phi in every definition, the compaction regimes I/II/III, MSD at the fixed lag and
+exponents in the container and the lab frame, rMSD exponents, plateau, MSD regimes, MSD/rMSD,
+DWS decay times).
 Uncertainties are over runs (:class:`~.ensemble.EnsembleAverage`); a value a run lacks is None.
 """
 
@@ -17,6 +19,7 @@ import numpy as np
 from ..errors import InputError
 from .dws import rotational_displacement
 from .ensemble import common_time_grid
+from .compaction import CompactionRegimes
 from .exponents import PowerLawFit, Regimes, msd_at_lag
 from .grouping import DEFINITIONS
 
@@ -168,7 +171,9 @@ def summarize(index, ensemble, averager, lag_used, window, dws_model, notes) -> 
     gs["final_phi"], res.phi = _packing_fraction(group, averager)
     members = _common_grid_members(group, notes)
     gs["msd_source"] = members[0].msd.source if members else None
-    gs.update(msd_at_lag=[], exponent=[], plateau_msd=None, regimes=None, msd_rmsd_ratio=None, dws=None)
+    gs["phi_regimes"] = _phi_regimes(res.phi)
+    gs.update(msd_at_lag=[], exponent=[], msd_at_lag_lab=[], exponent_lab=[], exponent_rotational=None,
+              plateau_msd=None, regimes=None, msd_rmsd_ratio=None, dws=None)
     if not members:
         return res
     ref = members[0].msd
@@ -185,26 +190,16 @@ def summarize(index, ensemble, averager, lag_used, window, dws_model, notes) -> 
         phi_w = np.interp(tws, res.phi.time, res.phi.mean["centers"])
     res.msd = EnsembleMSD(lags=lags, waiting_times=tws, mean=mean, error=error, phi_w=phi_w, kind=kind)
     per_run = [r.msd.get(kind) for r in members]
-
-    window_notes = set()
-    for w, tw in enumerate(tws):
-        rows = [np.asarray(c[w], float) for c in per_run]
-        at_lag = stat([msd_at_lag(lags, c, lag_used) for c in rows], averager)
-        reached = lags[np.isfinite(mean[kind][w])] if np.any(np.isfinite(mean[kind][w])) else np.zeros(0)
-        used, note = fit_window(reached, window)
-        if note:
-            window_notes.add(note)
-        fits = [PowerLawFit(used, min_points=3).compute(lags, c) for c in rows]
-        if len(members) > 1:
-            alpha = stat([f.alpha for f in fits], averager)
-        else:
-            alpha = {"mean": finite_or_none(fits[0].alpha), "error": finite_or_none(fits[0].alpha_error), "n_runs": 1}
-        pw = finite_or_none(phi_w[w]) if phi_w is not None else None
-        gs["msd_at_lag"].append({"waiting_time": float(tw), "phi": pw, "lag": lag_used, **at_lag})
-        gs["exponent"].append({"waiting_time": float(tw), "phi": pw, "window": list(used),
-                               "n_points": int(fits[0].n_points), "alpha": alpha["mean"],
-                               "alpha_error": alpha["error"], "n_runs": alpha["n_runs"]})
-    notes.extend(sorted(window_notes))
+    gs["phi_at_waiting_times"] = _phi_at(res.phi, tws)
+    gs["msd_at_lag"], gs["exponent"] = _lag_metrics(members, kind, mean[kind], lags, tws, phi_w, lag_used, window,
+                                                    averager, notes)
+    # the lab frame too (positions as stored, container motion included: LAMMPS compute msd)
+    lab = "translational"
+    if kind != lab and mean.get(lab) is not None and all(r.msd.get(lab) is not None for r in members):
+        gs["msd_at_lag_lab"], gs["exponent_lab"] = _lag_metrics(members, lab, mean[lab], lags, tws, phi_w, lag_used,
+                                                                window, averager, notes)
+    else:
+        gs["msd_at_lag_lab"], gs["exponent_lab"] = gs["msd_at_lag"], gs["exponent"]
 
     # plateau and regimes at the latest waiting time that has a curve
     last = _last_finite(mean[kind])
@@ -217,13 +212,71 @@ def summarize(index, ensemble, averager, lag_used, window, dws_model, notes) -> 
         gs["regimes"] = {"waiting_time": float(tws[last]), **reg.as_dict()}
 
     rot = mean.get("rotational")
+    gs["exponent_rotational"] = None
     if res.msd.has_rotation():
         gs["msd_rmsd_ratio"] = _msd_rmsd_ratio(members, kind, lags, tws, lag_used, last, mean[kind], rot, averager)
+        _, gs["exponent_rotational"] = _lag_metrics(members, "rotational", rot, lags, tws, phi_w, lag_used, window,
+                                                    averager, notes)
     elif params.xmu == 0:
         notes.append(f"{label}: frictionless (xmu = 0): no rotation, the rMSD and MSD/rMSD are undefined")
     if last is not None:
         gs["dws"], res.g1 = _dws(res.msd, members[0].diameter, last, dws_model)
     return res
+
+
+def _lag_metrics(members, quantity, mean_curves, lags, tws, phi_w, lag_used, window, averager, notes):
+    """Per waiting time: the value at the fixed lag and the power-law exponent (fit window, else
+    the last reached decade) of ``quantity`` over the members; (at_lag list, exponent list)."""
+    per_run = [r.msd.get(quantity) for r in members]
+    at_lags, exponents, window_notes = [], [], set()
+    for w, tw in enumerate(tws):
+        rows = [np.asarray(c[w], float) for c in per_run]
+        at_lag = stat([msd_at_lag(lags, c, lag_used) for c in rows], averager)
+        reached = lags[np.isfinite(mean_curves[w])] if np.any(np.isfinite(mean_curves[w])) else np.zeros(0)
+        used, note = fit_window(reached, window)
+        if note:
+            window_notes.add(note)
+        fits = [PowerLawFit(used, min_points=3).compute(lags, c) for c in rows]
+        if len(members) > 1:
+            alpha = stat([f.alpha for f in fits], averager)
+        else:
+            alpha = {"mean": finite_or_none(fits[0].alpha), "error": finite_or_none(fits[0].alpha_error), "n_runs": 1}
+        pw = finite_or_none(phi_w[w]) if phi_w is not None else None
+        at_lags.append({"waiting_time": float(tw), "phi": pw, "lag": lag_used, **at_lag})
+        exponents.append({"waiting_time": float(tw), "phi": pw, "window": list(used),
+                          "n_points": int(fits[0].n_points), "alpha": alpha["mean"],
+                          "alpha_error": alpha["error"], "n_runs": alpha["n_runs"]})
+    notes.extend(sorted(window_notes))
+    return at_lags, exponents
+
+
+#: the definitions the compaction regimes are located in, in order of preference
+REGIME_DEFINITIONS = ("core", "bulk", "centers")
+
+
+def _phi_regimes(phi: PhiCurves | None):
+    """Regimes I/II/III (:class:`~.compaction.CompactionRegimes`) of the ensemble mean phi(t) in
+    the first definition of :data:`REGIME_DEFINITIONS` with a finite curve, or None."""
+    if phi is None:
+        return None
+    for d in REGIME_DEFINITIONS:
+        m = phi.mean.get(d)
+        if m is None or np.sum(np.isfinite(m) & (phi.time > 0)) < 3:
+            continue
+        return {"definition": d, **CompactionRegimes().compute(phi.time, m).as_dict()}
+    return None
+
+
+def _phi_at(phi: PhiCurves | None, times):
+    """Per time: {"waiting_time", definition: the ensemble mean phi there (None when undefined)}."""
+    out = []
+    for t in times:
+        row = {"waiting_time": float(t)}
+        for d in DEFINITIONS:
+            m = None if phi is None else phi.mean.get(d)
+            row[d] = None if m is None else finite_or_none(np.interp(t, phi.time, m))
+        out.append(row)
+    return out
 
 
 def _packing_fraction(group, averager):

@@ -1,6 +1,6 @@
 """The run directory: its files, the check before a run touches it, its lock, and its config.
 
-A run directory holds ``config.toml``, ``log.txt``, ``trajectory.h5``, ``checkpoint.h5`` and
+A run directory holds ``config.toml``, ``initial_state.json`` (a run started from ``initial.from``), ``log.txt``, ``trajectory.h5``, ``checkpoint.h5`` and
 ``analysis/`` (docs/output-format.md). :func:`check_output_dir` proves a new run may use a
 directory without touching it; :func:`prepare_output_dir` creates, locks and (with
 ``--overwrite``) clears it; :class:`RunDirectoryLock` keeps a second process out while a run or
@@ -16,7 +16,7 @@ from ..config import Config, config_from_toml
 from ..errors import InputError
 
 #: the files a run writes in its directory (``--overwrite`` removes exactly these)
-RUN_FILES = ("config.toml", "log.txt", "trajectory.h5", "trajectory.h5.rebuild", "checkpoint.h5", "checkpoint.h5.tmp")
+RUN_FILES = ("config.toml", "initial_state.json", "log.txt", "trajectory.h5", "trajectory.h5.rebuild", "checkpoint.h5", "checkpoint.h5.tmp")
 RUN_FOLDERS = ("analysis",)
 
 

@@ -2,9 +2,16 @@
 
 The source is a run directory (its ``trajectory.h5``), a trajectory file, a checkpoint file, or
 a LAMMPS data or dump file (:mod:`taichigran.run.initial_lammps`).
-``initial.at_packing_fraction`` > 0 picks the first stored frame whose packing fraction (centres'
-definition, computed from the stored positions) reaches it; 0 picks the last stored state. The
-new run then applies its own config (contact parameters, friction, shaking) from shaking time 0.
+``initial.at_packing_fraction`` > 0 picks the frame reached by densification: the first stored
+frame after shaking started (shaking time t >= 0) at which the packing fraction, in the definition
+``initial.packing_definition`` (computed from the stored positions, :mod:`taichigran.analysis.packing`),
+crosses the threshold from below (:func:`first_crossing`). A source whose first shaking frame is
+already at or above the threshold (a settled bed that reads dense: nothing was densified), or that
+never reaches it, is refused; so is a single state (a checkpoint, a LAMMPS data file), which
+cannot show the crossing. 0 picks the last stored state. What was chosen (frame, step, time, the
+packing fraction in every definition) is logged and written to ``initial_state.json`` in the new
+run directory (:data:`INITIAL_STATE_FILE`). The new run then applies its own config (contact
+parameters, friction, shaking) from shaking time 0.
 
 The state is carried over in the container frame: z is shifted by the source container offset
 w(t_src), and the container velocity is replaced by the new container's, v_z -> v_z - w'(t_src) +
@@ -16,19 +23,25 @@ angular velocities and radii are kept; contact histories start empty (as with LA
 from __future__ import annotations
 
 import os
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
 
-from ..config import Config
+from ..config import PACKING_DEFINITIONS, Config
 from ..errors import InputError
 from ..model import shaking
+
+
+#: the record of the chosen source state, in the new run directory
+INITIAL_STATE_FILE = "initial_state.json"
 
 
 @dataclass
 class InitialState:
     """A saved state to start from: (N,3) position, velocity, angular_velocity; (N,4) orientation;
-    (N,) radius [m]; and where it came from (description, source time [s], packing fraction)."""
+    (N,) radius [m]; and where it came from (description, source time [s], the packing fraction in
+    the threshold's definition, and :attr:`record`: source, frame, step, time, threshold and the
+    packing fraction in every definition, as written to :data:`INITIAL_STATE_FILE`)."""
 
     position: np.ndarray
     velocity: np.ndarray
@@ -38,6 +51,41 @@ class InitialState:
     description: str
     source_time: float
     packing_fraction: float
+    record: dict = field(default_factory=dict)
+
+
+def frame_packing_fractions(position, radius, box=None) -> dict:
+    """definition -> (T,) packing fractions of frames: position (T,N,3) [m], radius (N,) [m],
+    box the containers (a :class:`~taichigran.model.box.Box` of (T,3) corners, or None)."""
+    from ..analysis.packing import PackingFraction
+
+    pf = PackingFraction().compute(position, radius, box)
+    return {d: np.atleast_1d(np.asarray(getattr(pf, d), dtype=float)) for d in PACKING_DEFINITIONS}
+
+
+def first_crossing(times, phis, target: float, definition: str, where: str) -> int:
+    """Index of the first frame after shaking started (times >= 0) whose packing fraction
+    ``phis`` (T,) reaches ``target`` from below. InputError when the first shaking frame is
+    already at or above it (not a state reached by densification), when it is never reached,
+    or when no frame is of the shaking."""
+    times, phis = np.asarray(times, float), np.asarray(phis, float)
+    shaking = np.nonzero(times >= 0)[0]
+    if shaking.size == 0:
+        raise InputError(f"initial.from = {where} holds no frame of the shaking (t >= 0)")
+    s = int(shaking[0])
+    if phis[s] >= target:
+        raise InputError(
+            f"initial.from = {where} starts at packing fraction {phis[s]:.4f} ({definition}) at t = {times[s]:.4g} s, "
+            f"at or above initial.at_packing_fraction = {target:g}: that is no state reached by densification "
+            f"(choose a higher threshold or another initial.packing_definition)")
+    later = shaking[shaking > s]
+    hits = later[phis[later] >= target]
+    if hits.size == 0:
+        best = int(shaking[np.nanargmax(phis[shaking])])
+        raise InputError(
+            f"initial.from = {where} never reaches packing fraction {target:g} ({definition}) during shaking "
+            f"(from {phis[s]:.4f}, highest {phis[best]:.4f} at t = {times[best]:.4g} s)")
+    return int(hits[0])
 
 
 def resolve_source(path: str) -> tuple[str, str]:
@@ -74,54 +122,61 @@ def resolve_source(path: str) -> tuple[str, str]:
 
 def load_initial_state(cfg: Config) -> InitialState:
     """Read the state ``cfg.initial`` asks for and put it into the frame of the new container.
-    InputError for an unreadable source, a packing fraction never reached, a particle count that
-    differs from particles.count, or particles outside the new box."""
-    from ..analysis.packing import packing_fraction_centers
-
+    InputError for an unreadable source, a threshold not crossed by densification
+    (:func:`first_crossing`), a single state with a threshold, a particle count that differs
+    from particles.count, or particles outside the new box."""
     kind, path = resolve_source(cfg.initial.source)
     target = cfg.initial.at_packing_fraction
+    definition = cfg.initial.packing_definition
+    record = {"source": path, "kind": kind, "threshold": target or None,
+              "threshold_definition": definition if target > 0 else None}
+    if target > 0 and kind in ("checkpoint", "lammps-data"):
+        raise InputError(f"initial.from = {path} is a single state ({kind}): initial.at_packing_fraction needs "
+                         f"the frames of a densification (a trajectory or a LAMMPS dump) to find the crossing in")
     if kind == "trajectory":
         from ..io.h5md import TrajectoryReader
+        from ..model.box import Box
 
         with TrajectoryReader(path) as tr:
             if tr.n_frames == 0:
                 raise InputError(f"initial.from = {path} holds no frames")
-            phis = np.array([packing_fraction_centers(tr.read("position", i), tr.radius) for i in range(tr.n_frames)])
+            n = tr.n_frames
             if target > 0:
-                hits = np.nonzero(phis >= target)[0]
-                if hits.size == 0:
-                    raise InputError(
-                        f"initial.from = {path} never reaches packing fraction {target:g} "
-                        f"(highest {phis.max():.4f} at t = {tr.frame_times[int(np.argmax(phis))]:.4g} s)"
-                    )
-                i = int(hits[0])
+                box = Box.from_h5md(tr.read("box_edges")[:n], tr.read("box_offset")[:n])
+                phis = frame_packing_fractions(tr.read("position")[:n], tr.radius, box)
+                i = first_crossing(tr.frame_times[:n], phis[definition], target, definition, path)
+                record["phi_at_shaking_start"] = float(phis[definition][int(np.nonzero(tr.frame_times[:n] >= 0)[0][0])])
             else:
-                i = tr.n_frames - 1
+                i = n - 1
             fr = tr.frame(i)
+            all_phi = frame_packing_fractions(fr.position[None], tr.radius, Box(fr.box.lower[None], fr.box.upper[None]))
             src_cfg = tr.config()
             w_src = float(fr.box_offset[2])
             wv_src = _container_velocity(tr, fr.step, src_cfg, fr.time)
             state = dict(position=fr.position, velocity=fr.velocity, angular_velocity=fr.angular_velocity,
                          orientation=fr.orientation, radius=tr.radius)
-            t_src, phi = fr.time, float(phis[i])
+            t_src = fr.time
+            record.update(frame=i, step=fr.step, time=float(fr.time))
             where = f"frame {i} (t = {t_src:.6g} s) of {path}"
     elif kind == "checkpoint":
         from ..io.checkpoint import load_checkpoint
 
         ck = load_checkpoint(path)
         s = ck.state
-        phi = packing_fraction_centers(s["position"], s["radius"])
-        if target > 0 and phi < target:
-            raise InputError(f"initial.from = {path}: the checkpoint's packing fraction {phi:.4f} is below {target:g}")
+        all_phi = frame_packing_fractions(np.asarray(s["position"])[None], s["radius"])
         w_src = float(s.get("container_offset", 0.0))
         wv_src = float(s.get("container_velocity", 0.0))
         t_src = float(s.get("shaking_time", 0.0))
         state = {k: s[k] for k in ("position", "velocity", "angular_velocity", "orientation", "radius")}
+        record.update(frame=None, step=None, time=t_src)
         where = f"the checkpoint {path} (t = {t_src:.6g} s)"
     else:
         from .initial_lammps import load_lammps_source
 
-        state, w_src, wv_src, t_src, phi, where = load_lammps_source(path, kind, cfg)
+        state, w_src, wv_src, t_src, all_phi, frame, where = load_lammps_source(path, kind, cfg)
+        record.update(frame=frame, step=None, time=float(t_src))
+    record["packing_fraction"] = {d: _finite(v[0]) for d, v in all_phi.items()}
+    phi = float(all_phi[definition][0])
 
     n = len(state["radius"])
     if n != cfg.particles.count:
@@ -140,11 +195,18 @@ def load_initial_state(cfg: Config) -> InitialState:
             f"initial.from: particle {i} at {pos[i].tolist()} m lies outside box.size {cfg.box.size} "
             f"({outside.size} particles outside)"
         )
+    phis_text = ", ".join(f"{d} {v:.4f}" if v is not None else f"{d} undefined" for d, v in record["packing_fraction"].items())
     return InitialState(
         position=pos, velocity=vel, angular_velocity=np.array(state["angular_velocity"], dtype=np.float64),
         orientation=np.array(state["orientation"], dtype=np.float64), radius=np.array(state["radius"], dtype=np.float64),
-        description=f"{where}, packing fraction {phi:.4f}", source_time=float(t_src), packing_fraction=float(phi),
+        description=f"{where}, packing fraction {phis_text}", source_time=float(t_src), packing_fraction=phi,
+        record=record,
     )
+
+
+def _finite(x):
+    x = float(x)
+    return x if np.isfinite(x) else None
 
 
 def _container_velocity(tr, step: int, src_cfg: Config, t: float) -> float:

@@ -9,8 +9,10 @@ file: positions and diameters (``radius`` or ``diameter`` column of a dump); vel
 angular velocities are kept where the file has them (else zero), orientations where a dump has
 ``quatw quati quatj quatk`` (else the identity). A data file's densities must equal
 ``particles.density``: the run computes the masses from it. A dump frame is chosen as for a
-taichigran trajectory: the first frame whose packing fraction (centres' definition) reaches
-``initial.at_packing_fraction``, else (0) the last frame.
+taichigran trajectory (:func:`taichigran.run.initial.first_crossing`, every frame counted as
+shaking, the dump's box as the container): the first frame at which the packing fraction in
+``initial.packing_definition`` crosses ``initial.at_packing_fraction`` from below, else (0) the
+last frame. A data file is a single state: it takes no threshold.
 """
 
 from __future__ import annotations
@@ -46,9 +48,10 @@ def _check_box(path, box, cfg, where: str) -> np.ndarray:
     return box[:, 0]
 
 
-def _dump_frame(path, target: float):
-    from ..analysis.packing import packing_fraction_centers
+def _dump_frame(path, cfg):
     from ..io.dump import read_dump
+    from ..model.box import Box
+    from .initial import first_crossing, frame_packing_fractions
 
     frames = read_dump(path)
     if not frames:
@@ -60,17 +63,19 @@ def _dump_frame(path, target: float):
             raise InputError(f"initial.from = {path}: dump frame {k} has no radius or diameter column "
                              f"(columns {' '.join(fr['columns'])})")
     radius = [fr["radius"] if "radius" in fr else 0.5 * fr["diameter"] for fr in frames]
-    phis = np.array([packing_fraction_centers(x, r) for x, r in zip(positions, radius)])
+
+    def phis_of(k):
+        box = np.asarray(frames[k]["box"], dtype=float)
+        return frame_packing_fractions(positions[k][None], radius[k], Box(box[None, :, 0], box[None, :, 1]))
+
+    target, definition = cfg.initial.at_packing_fraction, cfg.initial.packing_definition
     if target > 0:
-        hits = np.nonzero(phis >= target)[0]
-        if hits.size == 0:
-            best = int(np.argmax(phis))
-            raise InputError(f"initial.from = {path} never reaches packing fraction {target:g} "
-                             f"(highest {phis[best]:.4f} in frame {best}, step {frames[best]['step']})")
-        i = int(hits[0])
+        phis = np.array([phis_of(k)[definition][0] for k in range(len(frames))])
+        times = np.array([float(fr.get("time", 0.0)) for fr in frames])
+        i = first_crossing(times, phis, target, definition, path)
     else:
         i = len(frames) - 1
-    return frames[i], positions[i], radius[i], float(phis[i]), i
+    return frames[i], positions[i], radius[i], phis_of(i), i
 
 
 def _dump_positions(path, fr: dict, k: int) -> np.ndarray:
@@ -85,15 +90,16 @@ def _dump_positions(path, fr: dict, k: int) -> np.ndarray:
     raise InputError(f"initial.from = {path}: dump frame {k} has no positions (x y z, xu yu zu or xs ys zs columns)")
 
 
-def load_lammps_source(path, kind: str, cfg) -> tuple[dict, float, float, float, float, str]:
-    """(state, w_src, wv_src, t_src, packing fraction, description) of a LAMMPS ``initial.from``
+def load_lammps_source(path, kind: str, cfg) -> tuple[dict, float, float, float, dict, int | None, str]:
+    """(state, w_src, wv_src, t_src, packing fractions {definition: (1,)}, dump frame index (None
+    for a data file), description) of a LAMMPS ``initial.from``
     file, as :func:`taichigran.run.initial.load_initial_state` takes them from a trajectory:
     state {position, velocity, angular_velocity (N,3), orientation (N,4), radius (N,)} in the lab
     frame of the file, w_src the box's zlo (x and y are shifted here by xlo, ylo), wv_src = 0,
     t_src the dump's ``ITEM: TIME`` (else 0)."""
-    from ..analysis.packing import packing_fraction_centers
+    from ..model.box import Box
+    from .initial import frame_packing_fractions
 
-    target = cfg.initial.at_packing_fraction
     if KINDS[kind] == "data":
         from ..io.lammps import read_data
 
@@ -106,9 +112,9 @@ def load_lammps_source(path, kind: str, cfg) -> tuple[dict, float, float, float,
             raise InputError(f"initial.from = {path}: atom {int(d['id'][i])} has density {d['density'][i]:g} "
                              f"kg/m^3, particles.density is {density:g} ({off.size} atoms differ)")
         position, radius = d["position"], d["radius"]
-        phi = packing_fraction_centers(position, radius)
-        if target > 0 and phi < target:
-            raise InputError(f"initial.from = {path}: the data file's packing fraction {phi:.4f} is below {target:g}")
+        box = np.asarray(d["box"], dtype=float)
+        phis = frame_packing_fractions(np.asarray(position, float)[None], radius, Box(box[None, :, 0], box[None, :, 1]))
+        frame = None
         n = d["n"]
         velocity = d.get("velocity", np.zeros((n, 3)))
         angular_velocity = d.get("angular_velocity", np.zeros((n, 3)))
@@ -117,7 +123,8 @@ def load_lammps_source(path, kind: str, cfg) -> tuple[dict, float, float, float,
         if "velocity" not in d:
             where += " (no Velocities section: at rest)"
     else:
-        fr, position, radius, phi, i = _dump_frame(path, target)
+        fr, position, radius, phis, i = _dump_frame(path, cfg)
+        frame = i
         lo = _check_box(path, fr["box"], cfg, f"dump frame {i}")
         n = fr["n"]
         velocity = fr.get("velocity", np.zeros((n, 3)))
@@ -131,4 +138,4 @@ def load_lammps_source(path, kind: str, cfg) -> tuple[dict, float, float, float,
     position[:, :2] -= lo[:2]
     state = dict(position=position, velocity=velocity, angular_velocity=angular_velocity,
                  orientation=orientation, radius=radius)
-    return state, float(lo[2]), 0.0, t_src, float(phi), where
+    return state, float(lo[2]), 0.0, t_src, phis, frame, where

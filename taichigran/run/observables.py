@@ -6,6 +6,7 @@ and a later analysis of its frames agree to the last bit:
 - ``packing_fraction_centers``: solid volume / bounding box of the centres (the paper's);
 - ``packing_fraction_surfaces``: the same box grown by each particle's radius;
 - ``packing_fraction_bulk``: the bulk plateau of the z-profile of the solid fraction;
+- ``packing_fraction_core``: a central region away from walls, floor and free surface;
 
 plus the container offset w(t) [m] and velocity w'(t) [m/s], the translational and rotational
 kinetic energies [J] and the mean coordination number (pair contacts per particle).
@@ -21,13 +22,14 @@ __all__ = ["packing_fraction_centers", "packing_fraction_surfaces", "packing_fra
 
 
 def packing_fractions(position, radius, box: Box | None = None) -> dict:
-    """The three packing fractions of one frame: position (N,3) [m], radius (N,) [m], the
+    """The four packing fractions of one frame: position (N,3) [m], radius (N,) [m], the
     container ``box`` (cross-section and floor of the z-profile)."""
     pf = PackingFraction().compute(position, radius, box)
     return {
         "packing_fraction_centers": float(pf.centers),
         "packing_fraction_surfaces": float(pf.surfaces),
         "packing_fraction_bulk": float(pf.bulk),
+        "packing_fraction_core": float(pf.core),
     }
 
 

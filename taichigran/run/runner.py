@@ -23,6 +23,7 @@ last good checkpoint and propagates.
 from __future__ import annotations
 
 import contextlib
+import json
 import math
 import os
 import signal
@@ -118,6 +119,11 @@ class Run:
         try:
             with open(os.path.join(directory, "config.toml"), "w", encoding="utf-8") as fh:
                 fh.write(cfg.to_toml())
+            if initial is not None:
+                from .initial import INITIAL_STATE_FILE
+
+                with open(os.path.join(directory, INITIAL_STATE_FILE), "w", encoding="utf-8") as fh:
+                    json.dump(initial.record, fh, indent=2)
             run = cls(cfg, directory, plan, sim, quiet=quiet, progress=progress)
         except BaseException:
             lock.release()

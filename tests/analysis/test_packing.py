@@ -97,3 +97,34 @@ def test_a_one_layer_bed_has_no_centres_packing_fraction_and_says_why():
     assert "one-layer" in UNDEFINED_REASONS["centers"]
     pos[0, 2] += D  # a second layer: defined again
     assert np.isfinite(packing_fraction_centers(pos, R))
+
+
+def test_core_region_counts_centres_exactly_on_lattices():
+    from taichigran.analysis import packing_fraction_in_region
+
+    # simple cubic: a region made of whole cells holds one centre per cell -> pi/6
+    pos = simple_cubic(10, 10, 10)
+    assert packing_fraction_in_region(pos, R, [2 * D, 3 * D, 1 * D], [8 * D, 7 * D, 9 * D]) == pytest.approx(np.pi / 6, rel=1e-12)
+    # FCC of touching spheres: 4 centres per cubic cell -> pi / (3 sqrt 2)
+    a = np.sqrt(2) * D
+    pos = fcc(6, 6, a)
+    assert packing_fraction_in_region(pos, R, [a, a, a], [5 * a, 4 * a, 5 * a]) == pytest.approx(np.pi / (3 * np.sqrt(2)), rel=1e-12)
+    # a region without volume
+    assert np.isnan(packing_fraction_in_region(pos, R, [a, a, a], [a, 4 * a, 5 * a]))
+
+
+def test_core_ignores_side_wall_layers_that_lower_the_bulk():
+    n, m = 12, 30
+    pos = simple_cubic(n, n, m)
+    box = Box([0, 0, 0], [n * D, n * D, 2 * m * D])
+    full = PackingFraction().compute(pos, R, box=box)
+    assert full.core == pytest.approx(np.pi / 6, rel=0.02)
+    # thin the outermost ring of columns (a loose wall layer): the bulk drops, the core does not
+    ring = (pos[:, 0] < D) | (pos[:, 0] > (n - 1) * D) | (pos[:, 1] < D) | (pos[:, 1] > (n - 1) * D)
+    keep = ~ring | (np.arange(len(pos)) % 2 == 0)
+    thinned = PackingFraction().compute(pos[keep], R, box=box)
+    assert thinned.bulk < full.bulk - 0.02
+    assert thinned.core == pytest.approx(full.core, rel=1e-12)
+    # a box too narrow for a core (less than 2 d left across) gives NaN
+    narrow = PackingFraction().compute(simple_cubic(7, 7, m), R, box=Box([0, 0, 0], [7 * D, 7 * D, 2 * m * D]))
+    assert np.isnan(narrow.core) and np.isfinite(narrow.bulk)

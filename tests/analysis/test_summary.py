@@ -59,3 +59,41 @@ def test_fit_window_and_stat():
     assert stat([1.0, None, np.nan], EnsembleAverage()) == {"mean": 1.0, "error": None, "n_runs": 1}
     s = stat([1.0, 3.0], EnsembleAverage())
     assert s["mean"] == 2.0 and s["error"] == pytest.approx(1.0) and s["n_runs"] == 2
+
+
+def test_lab_and_container_frames_and_rotational_exponents_are_reported_apart():
+    """Container frame: ballistic (alpha 2); lab frame: the container's oscillation added (a
+    different MSD at the lag); rMSD ~ dt^1.5 (superdiffusive) -> its own exponent."""
+    lags, tws = np.logspace(-4, 0, 41), np.array([0.0, 0.5])
+    cont = np.tile((0.01 * lags) ** 2, (2, 1))
+    lab = cont + 9e-10 * np.sin(2 * np.pi * 100 * lags) ** 2 + 1e-12  # + the container's (A sin)^2
+    rot = np.tile(1e-9 * lags**1.5, (2, 1))
+    for c in (cont, lab, rot):
+        c[tws[:, None] + lags[None, :] > 1.0 + 1e-12] = np.nan
+    runs = []
+    for s in (1, 2):
+        msd = MSDResults(waiting_times=tws, lags=lags, packing_fraction=np.array([0.58, 0.6]),
+                         means={"translational": lab * s, "translational_container": cont * s, "rotational": rot * s})
+        runs.append(LoadedRun(data=_Data(), label=f"r{s}", params=RunParameters(amplitude=3e-5, gamma=1.21, xmu=0.1, seed=s),
+                              key=("k",), diameter=1.4e-4, msd=msd))
+    res = summarize(0, Ensemble(runs), EnsembleAverage(), 0.1, (0.01, None), DWS(wavelength=532e-9), [])
+    g = res.summary
+    assert g["msd_frame"] == "container"
+    assert g["exponent"][0]["alpha"] == pytest.approx(2.0, abs=1e-9)
+    assert g["msd_at_lag"][0]["mean"] == pytest.approx(1.5 * (0.01 * 0.1) ** 2, rel=1e-6)
+    lab_at = np.exp(np.interp(np.log(0.1), np.log(lags), np.log(lab[0])))
+    assert g["msd_at_lag_lab"][0]["mean"] == pytest.approx(1.5 * lab_at, rel=1e-9)
+    from taichigran.analysis.exponents import PowerLawFit
+
+    expect = PowerLawFit((0.01, None), min_points=3).compute(lags, lab[0]).alpha
+    assert g["exponent_lab"][0]["alpha"] == pytest.approx(expect, rel=1e-9) and abs(expect - 2.0) > 1e-4
+    assert [e["alpha"] for e in g["exponent_rotational"]] == pytest.approx([1.5, 1.5], abs=1e-9)
+
+
+def test_a_frictionless_lab_only_run_reports_the_lab_frame_under_both_keys():
+    lags, tws = np.logspace(-5, -1, 25), np.array([0.0])
+    curve = np.tile((0.01 * lags) ** 2, (1, 1))
+    runs = [_run("r1", MSDResults(waiting_times=tws, lags=lags, packing_fraction=np.array([0.58]),
+                                  means={"translational": curve}), 1)]
+    g = summarize(0, Ensemble(runs), EnsembleAverage(), 0.01, (None, None), DWS(wavelength=532e-9), []).summary
+    assert g["msd_frame"] == "lab" and g["msd_at_lag_lab"] == g["msd_at_lag"] and g["exponent_rotational"] is None

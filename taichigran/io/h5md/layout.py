@@ -41,6 +41,7 @@ OBSERVABLE_UNITS = {
     "packing_fraction_centers": None,
     "packing_fraction_surfaces": None,
     "packing_fraction_bulk": None,
+    "packing_fraction_core": None,
     "container_offset": "m",
     "container_velocity": "m s-1",
     "kinetic_energy_translational": "J",
