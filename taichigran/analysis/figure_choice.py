@@ -32,9 +32,12 @@ FIGURE_FILES = {
 
 
 def draw_figures(wanted, results, ensembles, out_dir, lindemann, lag_used, fit_window, dws_model,
-                 field_frames, field_bins, notes) -> tuple[dict, dict]:
+                 field_frames, field_bins, notes, experiment=None, field_steps=None) -> tuple[dict, dict]:
     """Draw the ``wanted`` figures into ``out_dir``; returns (written: name -> [png, pdf],
-    skipped: name -> reason). ``results``: one :class:`~.summary.EnsembleResult` per ensemble."""
+    skipped: name -> reason). ``results``: one :class:`~.summary.EnsembleResult` per ensemble;
+    ``experiment``: {"phi", "msd"} -> :class:`~.experiment.ExperimentCurve` or None, drawn on
+    Figs. 1 and 3; ``field_steps``: the Fig. 5 window in time steps (else ``field_frames``)."""
+    experiment = experiment or {}
     written, skipped = {}, {}
 
     def stem(name):
@@ -45,7 +48,7 @@ def draw_figures(wanted, results, ensembles, out_dir, lindemann, lag_used, fit_w
                                mean=r.phi.mean, error=r.phi.error)
                    for r in results if r.phi is not None and len(r.phi.time) >= 2]
         if entries:
-            written["phi"] = fg.figure_packing_fraction(entries, stem("phi"))
+            written["phi"] = fg.figure_packing_fraction(entries, stem("phi"), experiment=experiment.get("phi"))
         else:
             skipped["phi"] = "no packing-fraction time series with two or more points"
         profiles = _profiles(ensembles)
@@ -73,8 +76,10 @@ def draw_figures(wanted, results, ensembles, out_dir, lindemann, lag_used, fit_w
         rot = [r for r in with_msd if r.msd.has_rotation()]
         if rot:
             entries, inset = _msd_rmsd_entries(rot, with_msd)
-            written["rmsd"] = fg.figure_msd_rmsd(entries, stem("rmsd"), inset=inset)
+            written["rmsd"] = fg.figure_msd_rmsd(entries, stem("rmsd"), inset=inset, experiment=experiment.get("msd"))
         else:
+            if experiment.get("msd") is not None:
+                notes.append("the measured MSD is drawn on Fig. 3, which needs a run with rotation: not drawn")
             skipped["rmsd"] = "no run with rotation (all runs frictionless, xmu = 0, or no rotational MSD recorded)"
 
     if "parameter" in wanted:
@@ -92,7 +97,7 @@ def draw_figures(wanted, results, ensembles, out_dir, lindemann, lag_used, fit_w
             skipped["parameter"] = "needs at least two waiting times with a packing fraction and an MSD at the fixed lag"
 
     if "fields" in wanted:
-        field, title, reason = _field(ensembles, field_frames, field_bins)
+        field, title, reason = _field(ensembles, field_frames, field_bins, field_steps, notes)
         if field is not None:
             written["fields"] = fg.figure_fields(field, stem("fields"), title)
             if field.angular_velocity_xz is None:
@@ -183,14 +188,26 @@ def _profiles(ensembles):
     return out
 
 
-def _field(ensembles, field_frames, field_bins):
-    """Fig. 5: the velocity fields of the first frictional run with frames (else any run)."""
+def _field(ensembles, field_frames, field_bins, field_steps=None, notes=None):
+    """Fig. 5: the velocity fields of the first frictional run with frames (else any run), averaged
+    over the last ``field_frames`` frames, or, with ``field_steps``, over the frames within the
+    last ``field_steps`` time steps (run.dt) of the run (the paper: 200 steps)."""
     candidates = [g.runs[0] for g in ensembles if g.params.xmu] + [g.runs[0] for g in ensembles]
     for run in candidates:
         if not run.data.has_frames:
             continue
         n = run.data.n_frames()
         k = max(1, min(int(field_frames), n))
+        window = ""
+        if field_steps is not None and run.data.config is not None:
+            times = run.data.frame_times()
+            span = field_steps * run.data.config.run.dt
+            k = max(1, int(np.sum(times >= times[-1] - span * (1 + 1e-9))))
+            window = f"{field_steps} steps ({span:.3g} s), "
+            if k == 1 and notes is not None:
+                notes.append(f"velocity fields: the last {field_steps} steps ({span:.3g} s) hold one stored frame "
+                             f"(frames every {run.data.config.output.frame_interval:g} s): an instantaneous field; store "
+                             f"frames every step at the end for a true {field_steps}-step mean (docs/reproduction.md)")
         fr = run.data.frames(np.arange(n - k, n), fields=("velocity", "angular_velocity"))
         if fr is None or fr.velocity is None:
             continue
@@ -199,6 +216,6 @@ def _field(ensembles, field_frames, field_bins):
             omega = None
         f = VelocityField(bins=field_bins, subtract="affine").compute(
             fr.position, fr.velocity, omega, fr.container_velocity, None if fr.box is None else fr.box[-1])
-        title = f"{run.label}: mean over {k} frames, t = {fr.time[0]:.3g}..{fr.time[-1]:.3g} s"
+        title = f"{run.label}: mean over {window}{k} frames, t = {fr.time[0]:.3g}..{fr.time[-1]:.3g} s"
         return f, title, None
     return None, None, "no stored frames with velocities"

@@ -142,11 +142,12 @@ DEFINITION_LABELS = {
 DEFINITION_STYLES = {"centers": "-", "surfaces": "--", "bulk": ":", "core": "-."}
 
 
-def figure_packing_fraction(groups, stem: str) -> list:
+def figure_packing_fraction(groups, stem: str, experiment=None) -> list:
     """phi(t), mean over each ensemble with its uncertainty band.
 
     groups: list of :class:`PhiEntry`. Panel (a): the paper's definition (centres'
-    bounding box); panel (b): every definition present for every ensemble."""
+    bounding box), with the measured phi(t) (an :class:`~.experiment.ExperimentCurve`, black
+    points) when given; panel (b): every definition present for every ensemble."""
     with style():
         fig = new_figure(DOUBLE, 2.7)
         ax_a, ax_b = fig.subplots(1, 2)
@@ -170,6 +171,8 @@ def figure_packing_fraction(groups, stem: str) -> list:
             ax.set_ylabel(r"packing fraction $\phi$")
         ax_a.set_title("(a) centres' bounding box (paper)", loc="left")
         ax_b.set_title("(b) all definitions", loc="left")
+        if experiment is not None:
+            _experiment_points(ax_a, experiment)
         legend(ax_a, loc="lower right")
         if not ax_a.lines:  # e.g. a one-layer bed: the centres' box has no volume
             ax_a.text(0.5, 0.5, "undefined (see summary.json)", transform=ax_a.transAxes, ha="center", color="0.4")
@@ -246,12 +249,20 @@ def figure_msd(groups, stem: str, lindemann: float | None = None) -> list:
 LINESTYLES = {"frictional": "-", "frictionless": "--", "dense": ":"}
 
 
-def figure_msd_rmsd(entries, stem: str, inset=None) -> list:
+def _experiment_points(ax, curve) -> None:
+    """A measured curve (:class:`~.experiment.ExperimentCurve`) as black points."""
+    import os
+
+    ax.plot(curve.x, curve.y, "o", color="k", ms=2.5, zorder=4, label=f"experiment ({os.path.basename(curve.path)})")
+
+
+def figure_msd_rmsd(entries, stem: str, inset=None, experiment=None) -> list:
     """Translational MSD (blues) and rMSD (reds), light to dark in t_w; line style by run kind:
     solid frictional, dashed frictionless, dotted frictional from the dense configuration.
 
     entries: list of :class:`MSDRMSDEntry`; inset: list of :class:`PhiInset` (phi(t) with markers at
-    the waiting times, a horizontal line at the dense start's phi, e.g. 0.604, when given)."""
+    the waiting times, a horizontal line at the dense start's phi, e.g. 0.604, when given);
+    experiment: a measured MSD(lag) (:class:`~.experiment.ExperimentCurve`), black points."""
     from matplotlib.lines import Line2D
 
     with style():
@@ -272,6 +283,8 @@ def figure_msd_rmsd(entries, stem: str, inset=None) -> list:
                         drawn.append(y)
         if drawn:
             add_guides(ax, entries[0].lags, drawn)
+        if experiment is not None:
+            _experiment_points(ax, experiment)
         names = {"frictional": None, "frictionless": None, "dense": None}
         for e in entries:
             names[e.kind] = names[e.kind] or e.label

@@ -15,8 +15,14 @@ listed in ``summary["figures"]["skipped"]`` with the reason.
 Choices made here (all recorded in summary.json under "parameters" and "notes"):
 
 - translational metrics (MSD at the fixed lag, exponents, plateau, MSD/rMSD, DWS) use the MSD in
-  the container frame (w(t) subtracted from z), the lab frame when the run lacks the offset; at
-  the paper's lag 0.1 s = 10 shaking periods both frames agree up to the particles' own motion;
+  the container frame (w(t) subtracted from z), the lab frame when the run lacks the offset;
+  the MSD at the fixed lag and the exponents are also given in the lab frame (positions as
+  stored, the frame of LAMMPS ``compute msd`` and so of the paper's figures):
+  ``msd_at_lag_lab``, ``exponent_lab``; the rMSD's exponents in ``exponent_rotational``;
+- every packing fraction is given in all four definitions (:mod:`.packing`): Fig. 1a and the
+  phi axis of Fig. 4 (``phi`` of ``msd_at_lag``) use the paper's (centres' bounding box), Fig.
+  1b all; ``phi_at_waiting_times`` has every definition at each t_w; the compaction regimes
+  (``phi_regimes``, :mod:`.compaction`) use the core definition (else bulk, else centres);
 - the fixed lag (paper: 0.1 s) and the fit window (paper: dt > 0.5 s) fall back, for runs too
   short to reach them, to the longest lag reached and to the last decade of reached lags; the
   lag and window actually used label the figure and are written to the summary;
@@ -38,6 +44,7 @@ from ..errors import InputError
 from .dump import DumpRun
 from .dws import DWS
 from .ensemble import EnsembleAverage
+from .experiment import ratios_at_experiment_lags, read_experiment_csv
 from .exponents import lindemann_msd
 from .figure_choice import FIGURE_FILES, FIGURES, draw_figures
 from .grouping import DEFINITIONS, ensembles, load_run
@@ -50,7 +57,8 @@ DEFAULT_DWS = {"geometry": "backscattering", "wavelength": 532e-9, "refractive_i
 
 # ---- the analysis --------------------------------------------------------------------------------
 def analyze(run_dirs, out_dir=None, figures="all", msd_lag: float = 0.1, fit_window=(0.5, None),
-            dws: dict | None = None, error: str = "stderr", field_frames: int = 10, field_bins: int = 16) -> dict:
+            dws: dict | None = None, error: str = "stderr", field_frames: int = 10, field_bins: int = 16,
+            field_steps: int | None = None, experiment_phi=None, experiment_msd=None) -> dict:
     """Analyse runs, write the figures and ``summary.json`` to ``out_dir``; return the summary.
 
     run_dirs: run directories (or trajectory.h5 files, or LAMMPS dumps as :class:`~.dump.DumpRun`); out_dir: default RUN_DIR/analysis for
@@ -59,7 +67,10 @@ def analyze(run_dirs, out_dir=None, figures="all", msd_lag: float = 0.1, fit_win
     fit_window (lo, hi) [s] of the exponent fits (paper dt > 0.5 s); dws: parameters of
     :class:`~taichigran.analysis.dws.DWS` (default backscattering, 532 nm, n = 1, gamma = 2);
     error: "stderr" or "bootstrap" across runs; field_frames: the last frames averaged in
-    the velocity fields; field_bins: bins across x."""
+    the velocity fields; field_bins: bins across x; field_steps: the velocity fields' window in
+    time steps instead (the paper: 200); experiment_phi, experiment_msd: measured curves (CSV
+    files, :mod:`.experiment`) drawn on Figs. 1 and 3, with MSD_sim/MSD_exp and rMSD/MSD_exp at
+    the experiment's lags in each group's "experiment"."""
     if isinstance(run_dirs, (str, os.PathLike, DumpRun)):
         run_dirs = [run_dirs]
     run_dirs = [p if isinstance(p, DumpRun) else os.fspath(p) for p in run_dirs]
@@ -68,6 +79,10 @@ def analyze(run_dirs, out_dir=None, figures="all", msd_lag: float = 0.1, fit_win
     wanted = _parse_figures(figures)
     if not (msd_lag > 0):
         raise InputError(f"msd_lag must be positive, got {msd_lag!r}")
+    if field_steps is not None and not (int(field_steps) >= 1):
+        raise InputError(f"field_steps must be >= 1, got {field_steps!r}")
+    experiment = {kind: read_experiment_csv(path, kind) for kind, path in (("phi", experiment_phi), ("msd", experiment_msd))
+                  if path is not None}
     dws_params = dict(DEFAULT_DWS if dws is None else dws)
     dws_model = DWS(**dws_params)
     averager = EnsembleAverage(error=error)
@@ -90,8 +105,12 @@ def analyze(run_dirs, out_dir=None, figures="all", msd_lag: float = 0.1, fit_win
     lind = lindemann_msd(diameter) if diameter else None
     lag_used = fixed_lag(runs, msd_lag, notes)
     results = [summarize(i, g, averager, lag_used, fit_window, dws_model, notes) for i, g in enumerate(groups)]
+    if "msd" in experiment:
+        for r in results:
+            r.summary["experiment"] = _experiment_ratios(experiment["msd"], r)
     written, skipped = draw_figures(wanted, results, groups, out_dir, lind, lag_used, fit_window, dws_model,
-                                    field_frames, field_bins, notes)
+                                    field_frames, field_bins, notes, experiment=experiment,
+                                    field_steps=None if field_steps is None else int(field_steps))
     notes = list(dict.fromkeys(notes))  # unique, in order
 
     summary = {
@@ -106,6 +125,8 @@ def analyze(run_dirs, out_dir=None, figures="all", msd_lag: float = 0.1, fit_win
             "fit_window_requested": list(fit_window),
             "error": error,
             "lindemann_msd": lind,
+            "field_steps": field_steps,
+            "experiment": {kind: c.path for kind, c in experiment.items()},
             "diameter": diameter,
             "dws": {**dws_model._params(), "k0": dws_model.k0, "linear_coefficient": dws_model.linear_coefficient},
         },
@@ -121,6 +142,18 @@ def analyze(run_dirs, out_dir=None, figures="all", msd_lag: float = 0.1, fit_win
             with open(os.path.join(folder, "summary.json"), "w") as fh:
                 json.dump(_jsonable(one), fh, indent=2)
     return _jsonable(summary)
+
+
+def _experiment_ratios(curve, result) -> dict | None:
+    """MSD_sim/MSD_exp (the frame of the metrics, ``msd_frame``) and rMSD/MSD_exp at the measured
+    lags, per waiting time, for one ensemble (None without an MSD)."""
+    msd = result.msd
+    if msd is None:
+        return None
+    rmsd = msd.curve("rotational") if msd.has_rotation() else None
+    return {"file": curve.path, "lags": curve.x, "msd_exp": curve.y,
+            "msd_frame": "container" if msd.kind == "translational_container" else "lab",
+            "at_waiting_times": ratios_at_experiment_lags(curve, msd.lags, msd.waiting_times, msd.translational, rmsd)}
 
 
 def _slug(label: str) -> str:

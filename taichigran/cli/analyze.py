@@ -33,6 +33,12 @@ def add_arguments(p) -> None:
     p.add_argument("--lstar", type=float, default=None, metavar="M", help="transport mean free path l* [m] (transmission)")
     p.add_argument("--dws-c", type=float, default=None, metavar="C", help="C [1/m^2] (linear geometry)")
     p.add_argument("--field-frames", type=int, default=10, metavar="K", help="frames averaged in the velocity fields")
+    p.add_argument("--field-steps", type=int, default=None, metavar="N",
+                   help="average the velocity fields over the frames of the last N time steps instead (the paper: 200)")
+    p.add_argument("--experiment-phi", default=None, metavar="CSV",
+                   help="measured phi(t) drawn on Fig. 1: a CSV file with the header t_s,phi (SI units)")
+    p.add_argument("--experiment-msd", default=None, metavar="CSV",
+                   help="measured MSD(lag) drawn on Fig. 3, ratios in summary.json: a CSV file with the header lag_s,msd_m2 (SI units)")
     d = p.add_argument_group("LAMMPS dumps", "a dump has no container motion and no recorded observables: the "
                              "packing fractions and the MSD are computed from its snapshots")
     d.add_argument("--dt", type=float, default=None, metavar="S", help="the LAMMPS time step [s] (required for dumps)")
@@ -68,7 +74,8 @@ def run(args) -> int:
             raise InputError(f"{', '.join(given)}: only for LAMMPS dumps, and no RUN_DIR is one")
     return analyze_and_report(runs, out_dir=args.out, figures=args.figures, msd_lag=args.msd_lag,
                               fit_window=(args.fit_min, args.fit_max), dws=dws_parameters(args), error=args.error,
-                              field_frames=args.field_frames)
+                              field_frames=args.field_frames, field_steps=args.field_steps,
+                              experiment_phi=args.experiment_phi, experiment_msd=args.experiment_msd)
 
 
 def is_dump(path) -> bool:

@@ -139,3 +139,59 @@ def test_a_one_layer_bed_reports_nan_phi_with_a_reason_and_no_warning(make_run, 
     assert "phi" in summary["figures"]["written"]
     with open(tmp_path / "out" / "summary.json") as fh:
         assert json.load(fh)["groups"][0]["final_phi"]["centers"]["undefined"] == centers["undefined"]
+
+
+def test_experiment_overlay_on_figs_1_and_3_with_ratios_in_the_summary(make_run, tmp_path, capsys):
+    runs = [make_run("fr1", xmu=0.1, seed=1, with_frames=False), make_run("fr2", xmu=0.1, seed=2, with_frames=False)]
+    phi_csv, msd_csv = tmp_path / "phi.csv", tmp_path / "msd.csv"
+    phi_csv.write_text("t_s,phi\n0.01,0.585\n0.05,0.595\n")
+    msd_csv.write_text("lag_s,msd_m2\n1e-4,1e-15\n1e-2,1e-14\n")
+    out = tmp_path / "a"
+    code = cli_main(["analyze", *runs, "--out", str(out), "--figures", "phi,rmsd",
+                     "--experiment-phi", str(phi_csv), "--experiment-msd", str(msd_csv)])
+    assert code == 0
+    with open(out / "summary.json") as fh:
+        s = json.load(fh)
+    assert set(s["figures"]["written"]) >= {"phi", "rmsd"}
+    assert s["parameters"]["experiment"] == {"phi": str(phi_csv), "msd": str(msd_csv)}
+    g = s["groups"][0]
+    ex = g["experiment"]
+    assert ex["lags"] == [1e-4, 1e-2] and ex["msd_exp"] == [1e-15, 1e-14] and ex["msd_frame"] == "container"
+    # the ratios are the ensemble mean curves at the measured lags over the measured MSD
+    from taichigran.analysis.exponents import msd_at_lag
+    from taichigran.analysis.grouping import load_run
+
+    import numpy as np
+
+    m = [load_run(r).msd for r in runs]
+    lags = m[0].lags
+    mean_c = np.mean([x.get("translational_container")[0] for x in m], axis=0)
+    mean_r = np.mean([x.get("rotational")[0] for x in m], axis=0)
+    row = ex["at_waiting_times"][0]
+    assert row["msd_sim_over_exp"][1] == pytest.approx(msd_at_lag(lags, mean_c, 1e-2) / 1e-14, rel=1e-9)
+    assert row["rmsd_over_exp"][0] == pytest.approx(msd_at_lag(lags, mean_r, 1e-4) / 1e-15, rel=1e-9)
+    # new keys of every group: lab-frame metrics, rMSD exponents, regimes of phi(t), phi per t_w
+    assert len(g["msd_at_lag_lab"]) == len(g["msd_at_lag"]) and g["exponent_rotational"]
+    assert g["phi_regimes"]["definition"] in ("core", "bulk", "centers")
+    assert set(g["phi_at_waiting_times"][0]) == {"waiting_time", "centers", "surfaces", "bulk", "core"}
+
+
+def test_a_malformed_experiment_file_is_a_one_line_exit_2(make_run, tmp_path, capsys):
+    run = make_run("fl1", with_frames=False)
+    bad = tmp_path / "bad.csv"
+    bad.write_text("lag,msd\n0.1,1e-12\n")
+    capsys.readouterr()
+    assert cli_main(["analyze", run, "--out", str(tmp_path / "a"), "--experiment-msd", str(bad)]) == 2
+    err = capsys.readouterr().err.strip()
+    assert "\n" not in err and "lacks the column 'lag_s'" in err
+
+
+def test_the_velocity_field_window_in_time_steps(make_run, tmp_path):
+    run = make_run("fr1", xmu=0.1)  # frames every 0.01 s, run.dt = 1e-7 s
+    one = analyze([run], out_dir=tmp_path / "a", figures="fields", field_steps=200)
+    assert "fields" in one["figures"]["written"] and one["parameters"]["field_steps"] == 200
+    assert any("the last 200 steps (2e-05 s) hold one stored frame" in n for n in one["notes"])
+    many = analyze([run], out_dir=tmp_path / "b", figures="fields", field_steps=300_000)  # 0.03 s: 4 frames
+    assert not any("hold one stored frame" in n for n in many["notes"])
+    with pytest.raises(Exception, match="field_steps must be >= 1"):
+        analyze([run], out_dir=tmp_path / "c", figures="fields", field_steps=0)
