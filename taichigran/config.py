@@ -151,12 +151,14 @@ class Initial:
     trajectory file, checkpoint, LAMMPS data file or dump); at_packing_fraction > 0: the first
     stored frame after shaking started at which the packing fraction crosses this value from
     below (a trajectory or dump whose first shaking frame is already at or above it, or that
-    never reaches it, is refused); 0: the last state. packing_definition: the definition of
-    that packing fraction (centers: the paper's, surfaces, bulk, core; see
-    :mod:`taichigran.analysis.packing`)."""
+    never reaches it, is refused); 0: the last state. at_packing_fraction_rise > 0 instead: the
+    threshold is the first shaking frame's packing fraction plus this rise (robust to the
+    seed-to-seed scatter of the settled bed). packing_definition: the definition of that packing
+    fraction (centers: the paper's, surfaces, bulk, core; see :mod:`taichigran.analysis.packing`)."""
 
     source: str = ""
     at_packing_fraction: float = 0.0
+    at_packing_fraction_rise: float = 0.0
     packing_definition: str = "centers"
 
 
@@ -418,6 +420,9 @@ def validate(cfg: Config) -> None:
     _non_negative("initial.at_packing_fraction", cfg.initial.at_packing_fraction)
     if cfg.initial.at_packing_fraction >= 0.75:
         raise InputError("initial.at_packing_fraction must be below 0.75")
+    _non_negative("initial.at_packing_fraction_rise", cfg.initial.at_packing_fraction_rise)
+    if cfg.initial.at_packing_fraction > 0 and cfg.initial.at_packing_fraction_rise > 0:
+        raise InputError("initial.at_packing_fraction and initial.at_packing_fraction_rise: set one, not both")
     if cfg.initial.packing_definition not in PACKING_DEFINITIONS:
         raise InputError(f"initial.packing_definition must be one of {', '.join(PACKING_DEFINITIONS)}, "
                          f"got {cfg.initial.packing_definition!r}")

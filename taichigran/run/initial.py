@@ -5,7 +5,8 @@ a LAMMPS data or dump file (:mod:`taichigran.run.initial_lammps`).
 ``initial.at_packing_fraction`` > 0 picks the frame reached by densification: the first stored
 frame after shaking started (shaking time t >= 0) at which the packing fraction, in the definition
 ``initial.packing_definition`` (computed from the stored positions, :mod:`taichigran.analysis.packing`),
-crosses the threshold from below (:func:`first_crossing`). A source whose first shaking frame is
+crosses the threshold from below (:func:`first_crossing`); with ``initial.at_packing_fraction_rise``
+the threshold is the first shaking frame's packing fraction plus that rise (a trajectory only). A source whose first shaking frame is
 already at or above the threshold (a settled bed that reads dense: nothing was densified), or that
 never reaches it, is refused; so is a single state (a checkpoint, a LAMMPS data file), which
 cannot show the crossing. 0 picks the last stored state. What was chosen (frame, step, time, the
@@ -126,10 +127,13 @@ def load_initial_state(cfg: Config) -> InitialState:
     (:func:`first_crossing`), a single state with a threshold, a particle count that differs
     from particles.count, or particles outside the new box."""
     kind, path = resolve_source(cfg.initial.source)
-    target = cfg.initial.at_packing_fraction
+    target, rise = cfg.initial.at_packing_fraction, cfg.initial.at_packing_fraction_rise
     definition = cfg.initial.packing_definition
-    record = {"source": path, "kind": kind, "threshold": target or None,
-              "threshold_definition": definition if target > 0 else None}
+    record = {"source": path, "kind": kind, "threshold": target or None, "threshold_rise": rise or None,
+              "threshold_definition": definition if (target > 0 or rise > 0) else None}
+    if rise > 0 and kind != "trajectory":
+        raise InputError(f"initial.from = {path} ({kind}): initial.at_packing_fraction_rise needs a taichigran "
+                         f"trajectory (the shaking frames to measure the rise from)")
     if target > 0 and kind in ("checkpoint", "lammps-data"):
         raise InputError(f"initial.from = {path} is a single state ({kind}): initial.at_packing_fraction needs "
                          f"the frames of a densification (a trajectory or a LAMMPS dump) to find the crossing in")
@@ -141,11 +145,16 @@ def load_initial_state(cfg: Config) -> InitialState:
             if tr.n_frames == 0:
                 raise InputError(f"initial.from = {path} holds no frames")
             n = tr.n_frames
-            if target > 0:
+            if target > 0 or rise > 0:
                 box = Box.from_h5md(tr.read("box_edges")[:n], tr.read("box_offset")[:n])
                 phis = frame_packing_fractions(tr.read("position")[:n], tr.radius, box)
+                shaking_frames = np.nonzero(tr.frame_times[:n] >= 0)[0]
+                start = float(phis[definition][shaking_frames[0]]) if shaking_frames.size else None
+                if rise > 0 and start is not None:
+                    target = start + rise
+                    record["threshold"] = target
                 i = first_crossing(tr.frame_times[:n], phis[definition], target, definition, path)
-                record["phi_at_shaking_start"] = float(phis[definition][int(np.nonzero(tr.frame_times[:n] >= 0)[0][0])])
+                record["phi_at_shaking_start"] = start
             else:
                 i = n - 1
             fr = tr.frame(i)

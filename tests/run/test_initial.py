@@ -116,3 +116,16 @@ def test_sources_that_do_not_densify_across_the_threshold_are_refused(densifying
         load_initial_state(_cfg(**{"initial.from": str(path), "initial.at_packing_fraction": 0.74}))
     with pytest.raises(InputError, match="initial.packing_definition must be one of"):
         _cfg(**{"initial.packing_definition": "volume"})
+
+
+def test_a_threshold_given_as_a_rise_over_the_start_of_shaking(densifying):
+    path, truth = densifying
+    centers = [p["centers"] for p in truth]
+    rise = 0.5 * (centers[2] + centers[3]) - centers[1]
+    s = load_initial_state(_cfg(**{"initial.from": str(path), "initial.at_packing_fraction_rise": rise}))
+    assert s.record["frame"] == 3 and s.record["threshold_rise"] == rise
+    assert s.record["threshold"] == pytest.approx(centers[1] + rise, rel=1e-12)
+    with pytest.raises(InputError, match="never reaches packing fraction"):
+        load_initial_state(_cfg(**{"initial.from": str(path), "initial.at_packing_fraction_rise": 0.2}))
+    with pytest.raises(InputError, match="set one, not both"):
+        _cfg(**{"initial.at_packing_fraction": 0.6, "initial.at_packing_fraction_rise": 0.01})

@@ -130,8 +130,9 @@ def test_bundled_sweeps_expand_without_errors():
     frictionless = [m for m in paper.members if m.family == "frictionless"]
     assert len(frictionless) == 15 and {m.config.shaking.amplitude for m in frictionless} == {1e-5, 2e-5, 3e-5}
     on = [m for m in paper.members if m.family == "friction-on"]
-    assert len(on) == 5 and all(m.source == f"frictionless_amplitude-3e-05_seed-{m.config.run.seed}" for m in on)
-    assert all(m.config.contact.xmu == 0.1 and m.config.initial.at_packing_fraction == 0.604 for m in on)
+    assert len(on) == 5 and all(m.source == f"frictionless_amplitude-2e-05_seed-{m.config.run.seed}" for m in on)
+    assert all(m.config.contact.xmu == 0.1 and m.config.initial.at_packing_fraction_rise == 0.001
+               and m.config.initial.packing_definition == "bulk" for m in on)
     gamma = load_sweep("presets/sweep-paper-gamma.toml")
     gammas = sorted({round(m.config.gamma, 2) for m in gamma.members})
     assert gammas[0] == 0.4 and gammas[-1] == 1.41 and len(gammas) == 6 and all(m.error is None for m in gamma.members)
@@ -142,3 +143,51 @@ def test_sweep_files_are_told_from_presets():
 
     assert is_sweep_file("presets/sweep-quick.toml") and is_sweep_file("presets/sweep-paper.toml")
     assert not is_sweep_file("presets/quick.toml") and not is_sweep_file("presets/missing.toml")
+
+
+def test_the_study_presets_expand_to_valid_ensembles_of_five_seeds():
+    """The reduced study (docs/reproduction.md): the paper's aspect at N = 2,000, >= 5 seeds per
+    ensemble, Gamma 0.4-1.4 including 1.41, the switch-on from the densifying amplitude."""
+    comp = load_sweep("presets/study-compaction.toml")
+    assert all(m.error is None for m in comp.members)
+    fl = [m for m in comp.members if m.family == "frictionless"]
+    gammas = sorted({round(m.config.gamma, 2) for m in fl})
+    assert gammas == [0.4, 0.6, 0.8, 1.01, 1.21, 1.41]
+    for g in gammas:
+        assert len([m for m in fl if round(m.config.gamma, 2) == g]) == 5
+    paper = [m for m in fl if m.config.shaking.amplitude in (1e-5, 2e-5, 3e-5)]
+    assert len(paper) == 15 and all(m.config.shaking.duration >= 2.0 for m in paper)
+    for m in fl:
+        c = m.config
+        assert c.particles.count == 2000 and c.contact.xmu == 0 and c.run.dt == 2e-6
+        # the paper's aspect: L scaled with N^(1/3) from 20,000 spheres in 4 mm
+        assert c.box.size[0] == pytest.approx(0.004 * (2000 / 20000) ** (1 / 3), rel=1e-3)
+        assert all(tw < c.shaking.duration for tw in c.output.msd_waiting_times)
+    on = [m for m in comp.members if m.family == "friction-on"]
+    assert len(on) == 5 and all(m.source == f"frictionless_amplitude-2e-05_seed-{m.config.run.seed}" for m in on)
+    assert all(m.config.contact.xmu == 0.1 and m.config.shaking.amplitude == 3e-5 and m.config.initial.at_packing_fraction_rise > 0
+               and m.config.initial.packing_definition == "bulk" for m in on)
+    fr = load_sweep("presets/study-friction.toml")
+    assert all(m.error is None for m in fr.members) and len(fr.members) == 10
+    fams = {f: [m.config for m in fr.members if m.family == f] for f in ("friction", "wall-kt-scaled")}
+    assert all(len(v) == 5 for v in fams.values())
+    assert all(c.wall.kt == 1.22e4 and c.wall.xmu == 0.1 and c.run.dt == 2e-7 for c in fams["friction"])
+    assert all(c.wall.kt == 12.2 and c.wall.xmu == 0.1 and c.run.dt == 2e-6 for c in fams["wall-kt-scaled"])
+    for name in ("study-dt", "study-dt-friction"):
+        dt = load_sweep(f"presets/{name}.toml")
+        assert all(m.error is None for m in dt.members)
+        steps = sorted({m.config.run.dt for m in dt.members})
+        assert len(steps) >= 2 and all(b == pytest.approx(2 * a) for a, b in zip(steps, steps[1:]))
+
+
+def test_the_time_steps_of_the_presets_respect_their_stability_limits():
+    from taichigran.config import load_preset
+    from taichigran.model.stability import stability_limit
+
+    for name in ("paper-frictionless-A1", "paper-friction", "paper-friction-from-dense", "paper-friction-wall-kt-scaled",
+                 "paper-friction-frictionless-walls", "reduced-frictionless", "reduced-friction", "reduced-friction-from-dense"):
+        cfg = load_preset(name)
+        limit, _ = stability_limit(cfg)
+        assert cfg.run.dt <= 0.5 * limit, name
+    assert load_preset("paper-friction-wall-kt-scaled").wall.kt == 12.2
+    assert load_preset("paper-friction-frictionless-walls").wall.xmu == 0.0
