@@ -181,6 +181,12 @@ def test_initial_from_takes_the_first_frame_reaching_phi(tmp_path):
         assert tr.config().contact.xmu == 0.1
         assert tr.config().initial.source == str(src)
     assert "initial.from: frame 1 " in (tmp_path / "dense" / "log.txt").read_text()
+    import json
+
+    record = json.loads((tmp_path / "dense" / "initial_state.json").read_text())
+    assert record["frame"] == 1 and record["threshold"] == pytest.approx(phi - 1e-9)
+    assert record["packing_fraction"]["centers"] == pytest.approx(phi, rel=1e-12)
+    assert set(record["packing_fraction"]) == {"centers", "surfaces", "bulk", "core"}
     # the last state when at_packing_fraction = 0
     last = tiny(**{"initial.from": str(src), "shaking.duration": 1e-4, "output.msd_waiting_times": [0.0]})
     Run.create(last, tmp_path / "last", quiet=True).execute()

@@ -41,12 +41,12 @@ OBSERVABLE_UNITS = {
     "packing_fraction_centers": None,
     "packing_fraction_surfaces": None,
     "packing_fraction_bulk": None,
-    "packing_fraction_core": None,
     "container_offset": "m",
     "container_velocity": "m s-1",
     "kinetic_energy_translational": "J",
     "kinetic_energy_rotational": "J",
     "coordination_number": None,
+    "packing_fraction_core": None,
 }
 #: the (r)MSD quantities of ``/observables/msd`` (all [m+2])
 MSD_QUANTITIES = QUANTITIES
