@@ -1,7 +1,8 @@
 """The run directory: its files, the check before a run touches it, its lock, and its config.
 
-A run directory holds ``config.toml``, ``initial_state.json`` (a run started from ``initial.from``), ``log.txt``, ``trajectory.h5``, ``checkpoint.h5`` and
-``analysis/`` (docs/output-format.md). :func:`check_output_dir` proves a new run may use a
+A run directory holds ``config.toml``, ``initial_state.json`` (a run started from
+``initial.from``: the source frame it took), ``log.txt``, ``trajectory.h5``, ``checkpoint.h5``
+and ``analysis/`` (docs/output-format.md). :func:`check_output_dir` proves a new run may use a
 directory without touching it; :func:`prepare_output_dir` creates, locks and (with
 ``--overwrite``) clears it; :class:`RunDirectoryLock` keeps a second process out while a run or
 resume is live.
