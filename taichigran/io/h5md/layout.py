@@ -46,6 +46,7 @@ OBSERVABLE_UNITS = {
     "kinetic_energy_translational": "J",
     "kinetic_energy_rotational": "J",
     "coordination_number": None,
+    "packing_fraction_core": None,
 }
 #: the (r)MSD quantities of ``/observables/msd`` (all [m+2])
 MSD_QUANTITIES = QUANTITIES
