@@ -329,6 +329,7 @@ class WorkerSchedule:
                 if self.ops.shaking[None] > 0:
                     steps += 1
                 lo, hi, v_wall = self.ops.container(steps)
+                t = self.ops.clock_time(steps)
                 parity = s % 2
                 if ti.atomic_or(self.rebuild_due[1 - parity], 0):
                     if w == 0:
@@ -353,7 +354,7 @@ class WorkerSchedule:
                     for i in range(begin + done * OWN_CHUNK, ti.min(begin + (done + 1) * OWN_CHUNK, end)):
                         self.ops.owned_forces_particle(i, 1, pt)
                         if not self.deferred[i]:
-                            moved |= self.ops.finish_particle(i, lo, hi, v_wall, last, pt, wt)
+                            moved |= self.ops.finish_particle(i, lo, hi, v_wall, t, last, pt, wt)
                     done += 1
                 for dv in range(1, n_workers):  # then the first sweep of the others' top chunks
                     self._steal_chunks((w + dv) % n_workers, parity, pt)
@@ -379,7 +380,7 @@ class WorkerSchedule:
                     for q in range(chunk, ti.min(chunk + DEFERRED_CHUNK, n_late)):
                         i = self._late_particle(q, n_deferred, parity, n_workers)
                         if i >= 0:
-                            moved |= self.ops.finish_particle(i, lo, hi, v_wall, last, pt, wt)
+                            moved |= self.ops.finish_particle(i, lo, hi, v_wall, t, last, pt, wt)
                     chunk = ti.atomic_add(self.claimed[parity], DEFERRED_CHUNK)
                 if moved:
                     ti.atomic_or(self.rebuild_due[parity], 1)

@@ -10,7 +10,8 @@ threads:
    and the torque vector tor (zero when the spheres do not touch) into j's slot of the pair
    (``nlist.pushed_force`` and ``nlist.pushed_torque``); j's side is -F and -r_j tor.
 2. ``complete_force`` (each i): subtracts the contributions pushed to it (in slot order), gravity
-   m g along -z, then the six walls, in the order LAMMPS adds them (pairs, gravity, walls).
+   m g along -z, then the six walls, in the order LAMMPS adds them (pairs, gravity, walls), then
+   the user's extra force terms (:mod:`~taichigran.engine.extra_forces`), compiled in.
 """
 
 import taichi as ti
@@ -171,12 +172,14 @@ def add_wall_forces(state: ti.template(), prm, i, f, tau, lo, hi, v_wall, dt, up
 
 
 @ti.func
-def complete_force(state: ti.template(), nlist: ti.template(), prm, i, lo, hi, v_wall, dt,
+def complete_force(state: ti.template(), nlist: ti.template(), prm, extra: ti.template(), i, lo, hi, v_wall, t, dt,
                    update_history, pair_tangential: ti.template(), wall_tangential: ti.template()):
     """Sweep 2 for particle i (after sweep 1 of the owners of all its pairs): F_i and tau_i are the owned
-    pair contacts, the pushed ones, gravity m g along -z, then the walls."""
+    pair contacts, the pushed ones, gravity m g along -z, the walls, then the ``extra`` force terms
+    (an :class:`~taichigran.engine.extra_forces.ExtraForceTerms`) at shaking time t [s]."""
     f, tau = pushed_pair_forces(state, nlist, i, state.force[i], state.torque[i], pair_tangential)
     f[2] -= state.mass[i] * prm.g
     f, tau = add_wall_forces(state, prm, i, f, tau, lo, hi, v_wall, dt, update_history, wall_tangential)
+    f, tau = extra.add(state, i, t, f, tau)
     state.force[i] = f
     state.torque[i] = tau

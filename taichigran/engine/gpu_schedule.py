@@ -43,12 +43,13 @@ class PerStepSchedule:
     @ti.kernel
     def forces(self, update_history: ti.i32, advance: ti.i32, pt: ti.template(), wt: ti.template()):
         self.ops.advance_clock(advance)
+        t = self.ops.clock_time(self.ops.shaking_steps[None])
         self.ops.rebuild_if_requested()
         for i in range(self.n):
             self.ops.owned_forces_particle(i, update_history, pt)
         for i in range(self.n):
             self.ops.complete_force_particle(i, self.ops.wall_lo[None], self.ops.wall_hi[None],
-                                             self.ops.wall_velocity[None], update_history, pt, wt)
+                                             self.ops.wall_velocity[None], t, update_history, pt, wt)
 
     @ti.kernel
     def store_kick_factors(self):

@@ -3,7 +3,8 @@
 An :class:`Engine` holds the fields (state, neighbour list, step parameters, schedules,
 diagnostics) and, through them, the compiled kernels. Compiling the kernels for a new set of
 fields takes seconds, so engines are pooled: a new Simulation with the same structure (N, box,
-neighbour grid, motion type) takes over the fields and kernels of a closed one, reset to zero.
+neighbour grid, motion type, extra force terms) takes over the fields and kernels of a closed one,
+reset to zero.
 """
 
 import numpy as np
@@ -11,6 +12,7 @@ import numpy as np
 from .container import SinusoidalShaking
 from .cpu_schedule import WorkerSchedule
 from .diagnostics import Diagnostics
+from .extra_forces import ExtraForceTerms
 from .gpu_schedule import PerStepSchedule
 from .neighbors import NeighborList
 from .state import ParticleState
@@ -23,20 +25,23 @@ _pool: dict = {}  # structure key -> free engines
 
 class Engine:
     """The fields and kernels for n particles in a box [m] (3,), with the neighbour grid ``grid``
-    (the :class:`~taichigran.engine.neighbors.NeighborList` arguments) and a container motion
-    (None: a :class:`~taichigran.engine.container.SinusoidalShaking`, set by the Simulation).
+    (the :class:`~taichigran.engine.neighbors.NeighborList` arguments), a container motion
+    (None: a :class:`~taichigran.engine.container.SinusoidalShaking`, set by the Simulation) and
+    the :class:`~taichigran.engine.extra_forces.ExtraForce` terms compiled into its step.
 
-    state, nlist, motion; ops (the step operations and their fields); worker_schedule (the CPU
-    schedule); per_step_schedule (the per-step kernels); diagnostics.
+    state, nlist, motion; extra (the compiled extra force terms); ops (the step operations and
+    their fields); worker_schedule (the CPU schedule); per_step_schedule (the per-step kernels);
+    diagnostics.
     """
 
-    def __init__(self, n, box, grid, motion):
+    def __init__(self, n, box, grid, motion, extra_forces=()):
         self.n = n
         box = np.asarray(box, dtype=np.float64)
         self.state = ParticleState(n)
         self.nlist = NeighborList(n, **grid)
         self.motion = motion if motion is not None else SinusoidalShaking(0.0, 0.0, 0.0)
-        self.ops = StepOperations(n, box, self.state, self.nlist, self.motion)
+        self.extra = ExtraForceTerms(extra_forces)
+        self.ops = StepOperations(n, box, self.state, self.nlist, self.motion, self.extra)
         self.worker_schedule = WorkerSchedule(self.ops)
         self.per_step_schedule = PerStepSchedule(self.ops)
         self.diagnostics = Diagnostics(self.ops)
@@ -55,16 +60,22 @@ class Engine:
         self.worker_schedule.reset()
 
 
-def acquire(n, box, grid, motion) -> Engine:
+def acquire(n, box, grid, motion, extra_forces=()) -> Engine:
     """A free pooled engine of this structure, reset, or a new one (always new for a motion
-    object given by the caller: its kernels are compiled for that object)."""
-    key = (n, tuple(box), tuple(sorted(grid.items())), type(motion) if motion is not None else None)
+    object given by the caller: its kernels are compiled for that object). Engines are keyed on
+    the extra force terms' functions and parameter names as well (their kernels are compiled
+    with them); a reused engine takes the terms' parameter values."""
+    extra_forces = tuple(extra_forces)
+    key = (n, tuple(box), tuple(sorted(grid.items())), type(motion) if motion is not None else None,
+           tuple((f.name,) + f.structure for f in extra_forces))
     free = _pool.get(key)
     if free and motion is None:
         engine = free.pop()
         engine.reset()
+        for f in extra_forces:
+            engine.extra.set(f.name, **f.params)
     else:
-        engine = Engine(n, box, grid, motion)
+        engine = Engine(n, box, grid, motion, extra_forces)
     engine.key = key
     return engine
 

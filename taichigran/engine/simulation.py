@@ -15,10 +15,16 @@ number of workers, and identical results:
 The preparation (insert, settle, start shaking) is :mod:`~taichigran.engine.protocol`; the
 fields and kernels live in a pooled :class:`~taichigran.engine.pool.Engine`.
 
-User code hooks in at ``force_hooks``: callables ``hook(sim)`` (typically launching a Taichi
-kernel on ``sim.state``) run after every force evaluation (each step, and the setup evaluation
-at the start of a run), before the next kick, e.g. to add a per-particle force; the container
-motion is a :class:`~taichigran.engine.container.ContainerMotion` (``motion=``).
+User code enters the step in three ways:
+
+* ``extra_forces=``: :class:`~taichigran.engine.extra_forces.ExtraForce` terms, per-particle
+  ``@ti.func`` forces and torques compiled into both schedules (the fast path: a term costs its
+  arithmetic); their parameters change live with :meth:`Simulation.set_force_parameters`;
+* ``force_hooks`` (the slow path, for code that needs a whole kernel): callables ``hook(sim)``
+  (typically launching a Taichi kernel on ``sim.state``) run after every force evaluation (each
+  step, and the setup evaluation at the start of a run), before the next kick; while any is set
+  the CPU runs the per-step schedule (two launches per step, plus the hooks');
+* ``motion=``: the container motion, a :class:`~taichigran.engine.container.ContainerMotion`.
 """
 
 import math
@@ -35,6 +41,7 @@ from ..model.sizing import list_capacity
 from . import checkpoint, pool, protocol
 from .container import ContainerMotion
 from .contacts import ContactLaw
+from .extra_forces import ExtraForce
 from .cpu_schedule import MAX_WORKERS, PARTICLES_PER_WORKER
 from .forces import ForceParameters
 from .runtime import init_taichi
@@ -45,21 +52,30 @@ class Simulation:
 
     cfg: the resolved :class:`~taichigran.config.Config`; motion: a
     :class:`~taichigran.engine.container.ContainerMotion` (default: the sinusoidal shaking of
-    cfg.shaking). Raises InputError when run.dt is unstable. The particle sizes are drawn here
+    cfg.shaking); extra_forces: :class:`~taichigran.engine.extra_forces.ExtraForce` terms
+    compiled into the step. Raises InputError when run.dt is unstable, or naming the term whose
+    function does not compile. The particle sizes are drawn here
     (seeded by run.seed); positions come from :meth:`insert_particles` or :meth:`set_state`.
 
     Attributes: ``cfg``; ``n`` particles; ``dt`` [s]; ``box`` (3,) [m]; ``lid_height`` [m] (the
     insertion height until shaking starts, then box.size[2]); ``state`` (the
     :class:`~taichigran.engine.state.ParticleState` fields, for force hooks); ``nlist`` (the
     :class:`~taichigran.engine.neighbors.NeighborList`, read-only use); ``motion``;
-    ``force_hooks``; ``workers`` (CPU threads of the one-launch schedule, 0: per-step kernels;
+    ``force_hooks`` (the slow path); ``extra_force_names``; ``workers`` (CPU threads of the one-launch schedule, 0: per-step kernels;
     may be changed between steps); ``step_count``, ``shaking_steps`` (steps since creation, on
     the shaking clock); ``shaking`` (the clock runs); ``device`` (the Taichi settings).
     """
 
-    def __init__(self, cfg: Config, motion: ContainerMotion | None = None):
+    def __init__(self, cfg: Config, motion: ContainerMotion | None = None, extra_forces=()):
         if motion is not None and not isinstance(motion, ContainerMotion):
             raise InputError(f"motion must be a ContainerMotion, got {type(motion).__name__}")
+        extra_forces = tuple(extra_forces)
+        for f in extra_forces:
+            if not isinstance(f, ExtraForce):
+                raise InputError(f"extra_forces must be ExtraForce terms, got {type(f).__name__}")
+        names = [f.name for f in extra_forces]
+        if len(set(names)) != len(names):
+            raise InputError(f"extra force names must be unique, got {', '.join(names)}")
         self.cfg = cfg
         self.n = cfg.particles.count
         self.dt = cfg.run.dt
@@ -86,8 +102,15 @@ class Simulation:
             hi=(float(self.box[0]), float(self.box[1]), max(self.lid_height, float(self.box[2])) + margin),
             cutoff=cutoff, skin=skin, capacity=list_capacity(r_min, r_max, skin),
         )
-        self._engine = pool.acquire(self.n, tuple(self.box), grid, motion)
+        self._engine = pool.acquire(self.n, tuple(self.box), grid, motion, extra_forces)
         e = self._engine
+        if extra_forces and not getattr(e, "checked", False):
+            try:
+                e.extra.check(e.state)
+            except InputError:
+                self._engine = None  # its kernels would not compile: not pooled
+                raise
+            e.checked = True
         self.state, self.nlist, self.motion = e.state, e.nlist, e.motion
         self._ops = e.ops
         self.motion.set(cfg.shaking.amplitude, cfg.shaking.frequency, cfg.shaking.phase)
@@ -125,6 +148,20 @@ class Simulation:
         p = s.phase if phase is None else phase
         self.cfg = self.cfg.replace({"shaking.amplitude": a, "shaking.frequency": f, "shaking.phase": p})
         self.motion.set(a, f, p)
+
+    def set_force_parameters(self, name: str, **values) -> None:
+        """Change parameters of the extra force term ``name`` live (from the next step on), e.g.
+        ``sim.set_force_parameters("drag", gamma=2e-3)``."""
+        self._engine.extra.set(name, **values)
+
+    def force_parameters(self, name: str) -> dict:
+        """The current parameters of the extra force term ``name``."""
+        return self._engine.extra.get(name)
+
+    @property
+    def extra_force_names(self) -> list:
+        """The names of the extra force terms compiled into the step."""
+        return self._engine.extra.names
 
     def set_friction(self, xmu=None, wall_xmu=None) -> None:
         """Change the Coulomb coefficients live (pair, wall); re-checks the time step."""

@@ -7,7 +7,7 @@ run the same operations in the same order (MODEL.md section 4), so they give ide
    then the rotation accumulators (:func:`~taichigran.engine.integrator.rotate`);
 2. forces at the wall positions of t + dt (after a requested neighbour-list rebuild), in two
    sweeps (:mod:`~taichigran.engine.forces`): the pair contacts each owner evaluates, then per
-   particle the shares pushed to it, gravity and the walls;
+   particle the shares pushed to it, gravity, the walls and the user's extra force terms;
 3. after the last step, the final half kick.
 """
 
@@ -26,6 +26,7 @@ class StepOperations:
     fields they share:
 
     - ``prm``: the :data:`~taichigran.engine.forces.ForceParameters` (pair and wall contact law, g);
+    - ``extra``: the :class:`~taichigran.engine.extra_forces.ExtraForceTerms` compiled into sweep 2;
     - ``dt`` [s]; ``lid_height`` [m] (the top wall's height above the floor, without w);
     - ``shaking``: 1 once the shaking clock runs (before, the container stands still at w = 0);
     - ``shaking_steps``: the steps on the shaking clock at the coming force evaluation;
@@ -33,8 +34,9 @@ class StepOperations:
       ``wall_velocity`` its velocity (0, 0, w') [m/s], at that force evaluation.
     """
 
-    def __init__(self, n, box, state, nlist, motion):
+    def __init__(self, n, box, state, nlist, motion, extra):
         self.n = n
+        self.extra = extra
         self.box = box
         self.state = state
         self.nlist = nlist
@@ -66,6 +68,14 @@ class StepOperations:
             w = self.motion.offset(t)
             wv = self.motion.velocity(t)
         return vec3(0.0, 0.0, w), vec3(self.box[0], self.box[1], self.lid_height[None] + w), vec3(0.0, 0.0, wv)
+
+    @ti.func
+    def clock_time(self, steps):
+        """The shaking time [s] after `steps` steps on the shaking clock (0 before shaking)."""
+        t = 0.0
+        if self.shaking[None] > 0:
+            t = ti.cast(steps, ti.f64) * self.dt[None]
+        return t
 
     @ti.func
     def advance_clock(self, advance):
@@ -125,17 +135,17 @@ class StepOperations:
         owned_pair_forces(self.state, self.nlist, self.prm[None], i, self.dt[None], update_history, pt)
 
     @ti.func
-    def complete_force_particle(self, i, lo, hi, v_wall, update_history, pt: ti.template(), wt: ti.template()):
+    def complete_force_particle(self, i, lo, hi, v_wall, t, update_history, pt: ti.template(), wt: ti.template()):
         """Sweep 2 of particle i: the pushed pair forces, gravity, the walls at lo, hi [m] moving
-        at v_wall [m/s] (wt: wall friction on)."""
-        complete_force(self.state, self.nlist, self.prm[None], i, lo, hi, v_wall, self.dt[None],
+        at v_wall [m/s] (wt: wall friction on), the extra force terms at shaking time t [s]."""
+        complete_force(self.state, self.nlist, self.prm[None], self.extra, i, lo, hi, v_wall, t, self.dt[None],
                        update_history, pt, wt)
 
     @ti.func
-    def finish_particle(self, i, lo, hi, v_wall, last, pt: ti.template(), wt: ti.template()):
-        """Sweep 2 of particle i, then the final half kick (last step) or the kicks and drift of
-        the next step; returns 1 when it moved too far for the list."""
-        self.complete_force_particle(i, lo, hi, v_wall, 1, pt, wt)
+    def finish_particle(self, i, lo, hi, v_wall, t, last, pt: ti.template(), wt: ti.template()):
+        """Sweep 2 of particle i (t: the shaking time [s]), then the final half kick (last step) or
+        the kicks and drift of the next step; returns 1 when it moved too far for the list."""
+        self.complete_force_particle(i, lo, hi, v_wall, t, 1, pt, wt)
         moved = 0
         if last:
             self.final_kick_particle(i)
