@@ -155,6 +155,45 @@ class Initial:
     at_packing_fraction: float = 0.0
 
 
+#: the kinds of user code a ``[hooks.NAME]`` table names (exactly one per table)
+HOOK_KINDS = ("force", "observable", "callback")
+
+
+@dataclass
+class Hook:
+    """One ``[hooks.NAME]`` table: user code, named ``"module:name"`` (a ``.py`` file next to the
+    preset, or an importable module; see :mod:`taichigran.scripting`), exactly one of
+
+    - force: a ``@ti.func`` extra force compiled into the step (:mod:`taichigran.engine.extra_forces`);
+    - observable: ``f(ctx, **params)`` -> a number or a fixed-shape array, stored in
+      ``/observables/NAME`` of trajectory.h5;
+    - callback: ``f(ctx, **params)`` run between steps (logging, steering, ``ctx.stop()``);
+
+    params: a table of numbers (or lists of numbers): a force's struct ``p``, or the keyword
+    arguments of an observable or a callback (which may also take strings and booleans);
+    every [s] of shaking (observable: default output.observable_interval; callback: every or at
+    is needed); at: shaking times [s] (observable, callback); unit: the observable's unit
+    (H5MD units module notation, e.g. "m", "m s-1"; "" dimensionless)."""
+
+    force: str = ""
+    observable: str = ""
+    callback: str = ""
+    params: dict = field(default_factory=dict)
+    every: float = 0.0
+    at: list = field(default_factory=list)
+    unit: str = ""
+
+    @property
+    def kind(self) -> str:
+        """force, observable or callback."""
+        return next(k for k in HOOK_KINDS if getattr(self, k))
+
+    @property
+    def spec(self) -> str:
+        """The "module:name" of its code."""
+        return getattr(self, self.kind)
+
+
 SECTIONS = {
     "particles": Particles,
     "box": Box,
@@ -191,6 +230,8 @@ class Config:
     run: Run = field(default_factory=Run)
     output: Output = field(default_factory=Output)
     initial: Initial = field(default_factory=Initial)
+    #: the ``[hooks.NAME]`` tables: name -> :class:`Hook`
+    hooks: dict = field(default_factory=dict)
 
     # ---- derived quantities -------------------------------------------------------------
     @property
@@ -210,7 +251,8 @@ class Config:
 
     # ---- conversion ---------------------------------------------------------------------
     def to_dict(self) -> dict:
-        """Nested plain dict with TOML key names."""
+        """Nested plain dict with TOML key names (``hooks`` only when there are any, with the
+        keys each hook sets)."""
         out = {}
         for name in SECTIONS:
             sec = getattr(self, name)
@@ -218,12 +260,20 @@ class Config:
                 _TOML_NAMES.get((name, f.name), f.name): _plain(getattr(sec, f.name))
                 for f in dataclasses.fields(sec)
             }
+        if self.hooks:
+            out["hooks"] = {name: _hook_table(h) for name, h in self.hooks.items()}
         return out
 
     def to_toml(self) -> str:
         """The resolved config as TOML text (loads back to an equal Config)."""
         lines = []
         for name, table in self.to_dict().items():
+            if name == "hooks":
+                for hook, keys in table.items():
+                    lines.append(f"[hooks.{hook}]")
+                    lines += [f"{key} = {_toml_value(value)}" for key, value in keys.items()]
+                    lines.append("")
+                continue
             lines.append(f"[{name}]")
             for key, value in table.items():
                 lines.append(f"{key} = {_toml_value(value)}")
@@ -241,6 +291,12 @@ class Config:
             section, key = _split_key(dotted)
             data.setdefault(section, {})[key] = value
         return from_dict(data)
+
+
+def _hook_table(hook: Hook) -> dict:
+    defaults = Hook()
+    return {f.name: _plain(getattr(hook, f.name)) for f in dataclasses.fields(hook)
+            if getattr(hook, f.name) != getattr(defaults, f.name)}
 
 
 def _plain(value):
@@ -264,6 +320,8 @@ def _toml_value(value) -> str:
         return '"' + value.replace("\\", "\\\\").replace('"', '\\"') + '"'
     if isinstance(value, (list, tuple)):
         return "[" + ", ".join(_toml_value(v) for v in value) + "]"
+    if isinstance(value, dict):
+        return "{" + ", ".join(f"{k} = {_toml_value(v)}" for k, v in value.items()) + "}"
     raise TypeError(f"cannot write {value!r} as TOML")
 
 
@@ -319,6 +377,9 @@ def from_dict(data: dict) -> Config:
         raise InputError("a preset must be a TOML document of tables")
     sections = {}
     for name, table in data.items():
+        if name == "hooks":
+            sections["hooks"] = _hooks_from_dict(table)
+            continue
         if name not in SECTIONS:
             raise InputError(f"unknown config section '{name}'{_suggest(name, SECTIONS)}")
         if not isinstance(table, dict):
@@ -336,6 +397,63 @@ def from_dict(data: dict) -> Config:
     cfg = Config(**sections)
     validate(cfg)
     return cfg
+
+
+def _hook_params(where: str, value) -> dict:
+    if not isinstance(value, dict):
+        raise InputError(f"{where} must be a table (params = {{name = value}}), got {value!r}")
+    out = {}
+    for key, v in value.items():
+        if isinstance(v, list) and all(isinstance(c, (int, float)) and not isinstance(c, bool) for c in v):
+            out[key] = [float(c) for c in v]
+        elif isinstance(v, (bool, str)):
+            out[key] = v
+        elif isinstance(v, (int, float)):
+            out[key] = float(v)
+        else:
+            raise InputError(f"{where}.{key} must be a number, a list of numbers, a string or a boolean, got {v!r}")
+    return out
+
+
+def _hooks_from_dict(tables) -> dict:
+    """The ``[hooks.NAME]`` tables as {name: Hook}; InputError naming the first bad key."""
+    if not isinstance(tables, dict):
+        raise InputError("'hooks' must be a table of tables ([hooks.NAME])")
+    hints = get_type_hints(Hook)
+    known = [f.name for f in dataclasses.fields(Hook)]
+    hooks = {}
+    for name, table in tables.items():
+        where = f"hooks.{name}"
+        if not name.isidentifier():
+            raise InputError(f"hook name {name!r} must be an identifier (letters, digits, _)")
+        if not isinstance(table, dict):
+            raise InputError(f"'{where}' must be a table ([{where}])")
+        kwargs = {}
+        for key, value in table.items():
+            if key not in known:
+                raise InputError(f"unknown key '{where}.{key}'{_suggest(key, known)}")
+            kwargs[key] = (_hook_params(f"{where}.params", value) if key == "params"
+                           else _coerce(where, key, value, hints[key]))
+        kinds = [k for k in HOOK_KINDS if kwargs.get(k)]
+        if len(kinds) != 1:
+            raise InputError(f"{where} must name exactly one of {', '.join(HOOK_KINDS)} (\"module:name\"), "
+                             f"got {', '.join(kinds) or 'none'}")
+        hook = Hook(**kwargs)
+        _non_negative(f"{where}.every", hook.every)
+        for t in hook.at:
+            _non_negative(f"{where}.at", t)
+        if hook.kind == "force":
+            extra = [k for k in ("every", "at", "unit") if k in kwargs]
+            if extra:
+                raise InputError(f"{where}.{extra[0]} applies to observables and callbacks, not to a force "
+                                 "(it acts in every step)")
+        if hook.kind == "callback":
+            if "unit" in kwargs:
+                raise InputError(f"{where}.unit applies to observables, not to a callback")
+            if not hook.every and not hook.at:
+                raise InputError(f"{where} needs every (s) or at (s) to say when the callback runs")
+        hooks[name] = hook
+    return hooks
 
 
 def _positive(where: str, value: float):
@@ -442,7 +560,31 @@ def load_preset(path: str | os.PathLike, overrides: dict | None = None) -> Confi
     cfg = config_from_toml(text, path)
     if overrides:
         cfg = cfg.replace(overrides)
-    return cfg
+    return with_absolute_code_paths(cfg, os.path.dirname(os.path.abspath(path)))
+
+
+def with_absolute_code_paths(cfg: Config, base_dir: str) -> Config:
+    """``cfg`` with every "module:name" of user code that names a file next to the preset
+    (relative to ``base_dir``) rewritten with the file's absolute path, so that the run's stored
+    config finds it wherever the run is resumed from: the hooks, and ``shaking.kind`` and
+    ``gravity.function`` where those are "module:name". Nothing is imported."""
+    from .scripting.loader import absolute_spec
+
+    hooks = {}
+    for name, hook in cfg.hooks.items():
+        hooks[name] = dataclasses.replace(hook, **{hook.kind: absolute_spec(hook.spec, base_dir)})
+    overrides = {}
+    for key in ("shaking.kind", "gravity.function"):
+        section, attr = key.split(".")
+        value = getattr(getattr(cfg, section), attr, None)
+        if isinstance(value, str) and ":" in value:
+            new = absolute_spec(value, base_dir)
+            if new != value:
+                overrides[key] = new
+    out = cfg.replace(overrides) if overrides else cfg
+    if hooks != cfg.hooks:
+        out = dataclasses.replace(out, hooks=hooks)
+    return out
 
 
 #: the times of ``output`` that must lie within ``shaking.duration`` (the MSD waiting times) or are

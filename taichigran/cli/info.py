@@ -48,6 +48,12 @@ def run(args) -> int:
                  f"{wall['source']}; arch {cfg.run.arch}, threads {cfg.run.threads or 'all'})"),
     ]
     lines += [("note", note) for note in plan.notes]
+    if cfg.hooks or any(":" in str(getattr(getattr(cfg, sec), key, "")) for sec, key in (("shaking", "kind"),
+                                                                                         ("gravity", "function"))):
+        from ..scripting.hooks import load_hooks
+
+        for r in load_hooks(cfg).records:  # imports the modules: a bad hook exits 2 here
+            lines.append(("hook", f"{r.name}: {r.kind} {r.spec} (file {r.file or '-'}, sha256 {r.sha256 or '-'})"))
     width = max(len(k) for k, _ in lines)
     for k, v in lines:
         print(f"# {k:<{width}}  {v}")

@@ -17,6 +17,8 @@ DESCRIPTION = ("Continue the run in DIR from checkpoint.h5; the result is bitwis
 def add_arguments(p) -> None:
     p.add_argument("run_dir", metavar="DIR")
     p.add_argument("--quiet", action="store_true")
+    p.add_argument("--allow-changed-hooks", action="store_true",
+                   help="resume although a hook's module file changed since the run started (its copy is in DIR/hooks/)")
     p.add_argument("--analyze", action=argparse.BooleanOptionalAction, default=None,
                    help="analyze at the end (default: what the run was started with, output.analyze)")
 
@@ -25,6 +27,6 @@ def run(args) -> int:
     from ..run.runner import Run
 
     quiet_taichi(args.quiet)
-    resumed = Run.resume(args.run_dir, quiet=args.quiet)
+    resumed = Run.resume(args.run_dir, quiet=args.quiet, allow_changed_code=args.allow_changed_hooks)
     analyze = resumed.cfg.output.analyze if args.analyze is None else args.analyze
     return finish(resumed.execute(), analyze, args.quiet)

@@ -1,7 +1,9 @@
 """The run directory: its files, the check before a run touches it, its lock, and its config.
 
-A run directory holds ``config.toml``, ``log.txt``, ``trajectory.h5``, ``checkpoint.h5`` and
-``analysis/`` (docs/output-format.md). :func:`check_output_dir` proves a new run may use a
+A run directory holds ``config.toml``, ``log.txt``, ``trajectory.h5``, ``checkpoint.h5``,
+``analysis/`` (docs/output-format.md) and, when the preset names user code, ``hooks/``: a copy
+of each module file and ``hooks/manifest.json`` (name, kind, spec, file, copy, sha256 of each,
+:func:`record_code`). :func:`check_output_dir` proves a new run may use a
 directory without touching it; :func:`prepare_output_dir` creates, locks and (with
 ``--overwrite``) clears it; :class:`RunDirectoryLock` keeps a second process out while a run or
 resume is live.
@@ -9,6 +11,7 @@ resume is live.
 
 from __future__ import annotations
 
+import json
 import os
 import shutil
 
@@ -17,7 +20,7 @@ from ..errors import InputError
 
 #: the files a run writes in its directory (``--overwrite`` removes exactly these)
 RUN_FILES = ("config.toml", "log.txt", "trajectory.h5", "trajectory.h5.rebuild", "checkpoint.h5", "checkpoint.h5.tmp")
-RUN_FOLDERS = ("analysis",)
+RUN_FOLDERS = ("analysis", "hooks")
 
 
 def check_output_dir(directory: str, overwrite: bool) -> None:
@@ -114,3 +117,29 @@ def load_run_config(directory: str) -> Config:
     with open(path, "rb") as fh:
         text = fh.read().decode("utf-8", errors="replace")
     return config_from_toml(text, path)
+
+
+def record_code(directory: str, records) -> None:
+    """Copy the module file of each piece of user code (:class:`~taichigran.scripting.hooks.CodeRecord`)
+    into ``directory/hooks/`` and list them, with their sha256, in ``hooks/manifest.json``."""
+    records = [r for r in records]
+    if not records:
+        return
+    folder = os.path.join(directory, "hooks")
+    os.makedirs(folder, exist_ok=True)
+    copies, entries = {}, []
+    for r in records:
+        entry = r.as_dict()
+        if r.file and os.path.isfile(r.file):
+            if r.file not in copies:
+                base = os.path.basename(r.file)
+                name, k = base, 1
+                while name in copies.values():
+                    k += 1
+                    name = f"{os.path.splitext(base)[0]}-{k}{os.path.splitext(base)[1]}"
+                shutil.copyfile(r.file, os.path.join(folder, name))
+                copies[r.file] = name
+            entry["copy"] = os.path.join("hooks", copies[r.file])
+        entries.append(entry)
+    with open(os.path.join(folder, "manifest.json"), "w", encoding="utf-8") as fh:
+        json.dump(entries, fh, indent=1)

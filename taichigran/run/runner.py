@@ -13,6 +13,16 @@ step axis of everything written.
 >>> result = run.execute()                       # RunResult(status="done", ...)
 >>> Run.resume("runs/quick").execute()           # after an interruption: bitwise the same result
 
+User code (:mod:`taichigran.scripting.hooks`): the preset's ``[hooks]`` are loaded and checked
+in :meth:`Run.create` before anything is written (force hooks are compiled into the engine, the
+observables and callbacks become operations), their files are copied into ``RUN/hooks/`` with
+their sha256, which the checkpoint keeps: :meth:`Run.resume` refuses a changed file unless
+``allow_changed_code``. From Python, :meth:`Run.add_observable` and :meth:`Run.add_callback` add
+more before :meth:`Run.execute`. A callback may end the run cleanly (``ctx.stop()``: status
+``done``, the last frame, observables and a checkpoint written); user code that raises or
+returns NaN ends it as a SimulationError naming the hook and the step (the CLI exits 3; the data
+written so far and the last checkpoint stay).
+
 Faults: SIGINT/SIGTERM during shaking write a checkpoint, close the files and end with status
 ``interrupted`` (the CLI exits 130); during insertion/settling there is no consistent state to
 save, so the run ends at once without a checkpoint. A blow-up (the engine's SimulationError:
@@ -36,8 +46,9 @@ from .. import __version__
 from ..analysis.packing import UNDEFINED_REASONS
 from ..config import Config, config_from_toml
 from ..errors import ExitCode, InputError, SimulationError
-from .directory import RunDirectoryLock, check_output_dir, load_run_config, prepare_output_dir
+from .directory import RunDirectoryLock, check_output_dir, load_run_config, prepare_output_dir, record_code
 from .plan import Plan, record_throughput
+from .operations import HookError
 from .progress import Progress, RunLog
 
 
@@ -83,6 +94,10 @@ class Run:
         self._signal = None
         self._last_checkpoint_step = None
         self._wall_spent = 0.0
+        self.hooks = None  # the loaded scripting.hooks.Hooks of cfg
+        self._user_observables: list = []  # (name, label, func, params, unit, every, at)
+        self._callbacks: list = []  # (name, label, func, params, every, at)
+        self._stop_request = None
 
     @property
     def trajectory_path(self) -> str:
@@ -112,13 +127,17 @@ class Run:
             initial = load_initial_state(cfg)
         check_output_dir(directory, overwrite)
         from ..engine.simulation import Simulation
+        from ..scripting.hooks import load_hooks
 
-        sim = Simulation(cfg)  # checks dt against the drawn particle sizes
+        hooks = load_hooks(cfg)  # imports and checks the user code
+        sim = Simulation(cfg, extra_forces=hooks.extra_forces())  # checks dt, compiles the force hooks
         lock = prepare_output_dir(directory, overwrite)
         try:
             with open(os.path.join(directory, "config.toml"), "w", encoding="utf-8") as fh:
                 fh.write(cfg.to_toml())
+            record_code(directory, hooks.records)
             run = cls(cfg, directory, plan, sim, quiet=quiet, progress=progress)
+            run._take_hooks(hooks)
         except BaseException:
             lock.release()
             raise
@@ -128,16 +147,17 @@ class Run:
         return run
 
     @classmethod
-    def resume(cls, directory, *, quiet: bool = False, progress=None) -> "Run":
+    def resume(cls, directory, *, quiet: bool = False, progress=None, allow_changed_code: bool = False) -> "Run":
         """Continue the run in ``directory`` from its checkpoint, bitwise as if never stopped.
         InputError when the directory, its config, checkpoint or trajectory is missing or damaged,
-        or when another process is using the directory."""
+        when another process is using the directory, or when a hook's file changed since the run
+        started (its sha256 differs from the checkpoint's) unless ``allow_changed_code``."""
         directory = os.path.abspath(os.fspath(directory))
         if not os.path.isdir(directory):
             raise InputError(f"run directory not found: {directory}")
         lock = RunDirectoryLock(directory)
         try:
-            run = cls._resume_locked(directory, quiet=quiet, progress=progress)
+            run = cls._resume_locked(directory, quiet=quiet, progress=progress, allow_changed_code=allow_changed_code)
         except BaseException:
             lock.release()
             raise
@@ -145,7 +165,7 @@ class Run:
         return run
 
     @classmethod
-    def _resume_locked(cls, directory, *, quiet, progress) -> "Run":
+    def _resume_locked(cls, directory, *, quiet, progress, allow_changed_code=False) -> "Run":
         from ..io.checkpoint import load_checkpoint
         from ..io.h5md import TrajectoryWriter
 
@@ -160,9 +180,19 @@ class Run:
         if not os.path.exists(os.path.join(directory, "trajectory.h5")):
             raise InputError(f"{directory} has a checkpoint but no trajectory.h5")
         from ..engine.simulation import Simulation
+        from ..scripting.hooks import load_hooks
 
-        sim = Simulation(cfg)
+        hooks = load_hooks(cfg)
+        recorded = ck.run.get("code_sha256", {})
+        for name, digest in hooks.sha256.items():
+            if name in recorded and recorded[name] != digest and not allow_changed_code:
+                record = next(r for r in hooks.records if r.name == name)
+                raise InputError(f"{name}: {record.file} changed since the run started (sha256 {digest[:12]}..., "
+                                 f"recorded {recorded[name][:12]}...; the original is in {directory}/hooks/); "
+                                 "resume with --allow-changed-hooks to use it anyway")
+        sim = Simulation(cfg, extra_forces=hooks.extra_forces())
         run = cls(cfg, directory, plan, sim, quiet=quiet, progress=progress)
+        run._take_hooks(hooks)
         run._fresh = False
         run._complete = bool(ck.run.get("complete", False))
         run._wall_spent = float(ck.run.get("wall_time", 0.0))
@@ -174,7 +204,8 @@ class Run:
             if int(sim.shaking_steps) != int(ck.run["shake_step"]):
                 raise InputError("the checkpoint's engine and run clocks disagree")
             run.writer = TrajectoryWriter.open_existing(
-                run.trajectory_path, frames=int(ck.writers["frames"]), observables=int(ck.writers["observables"])
+                run.trajectory_path, frames=int(ck.writers["frames"]), observables=int(ck.writers["observables"]),
+                user_observables={k: int(v) for k, v in ck.writers.get("user_observables", {}).items()},
             )
             if run.writer.rebuilt:
                 run.log(f"trajectory.h5 was {run.writer.rebuilt}: rebuilt (copied object by object) before resuming")
@@ -197,6 +228,49 @@ class Run:
         run._last_checkpoint_step = int(ck.run["shake_step"])
         return run
 
+    # ---- user code --------------------------------------------------------------------------------
+    def _take_hooks(self, hooks) -> None:
+        self.hooks = hooks
+        for h in hooks.observables:
+            self._user_observables.append((h.name, h.label, h.obj, h.hook.params, h.hook.unit, h.hook.every, h.hook.at))
+        for h in hooks.callbacks:
+            self._callbacks.append((h.name, h.label, h.obj, h.hook.params, h.hook.every, h.hook.at))
+
+    def _check_new_name(self, name: str) -> None:
+        from ..io.h5md import OBSERVABLE_UNITS
+
+        if self.writer is not None:
+            raise InputError(f"{name}: observables and callbacks must be added before the run executes")
+        taken = {n for n, *_ in self._user_observables} | {n for n, *_ in self._callbacks}
+        if not str(name).isidentifier() or name in taken or name in OBSERVABLE_UNITS or name == "msd":
+            raise InputError(f"{name!r}: a hook name must be a new identifier (not a built-in observable)")
+
+    def add_observable(self, name: str, func, *, unit: str = "", every: float = 0.0, at=(), params=None) -> None:
+        """Record ``func(ctx, **params)`` (a number or a fixed-shape array) as ``/observables/NAME``
+        every ``every`` s of shaking (default output.observable_interval) and at the times ``at``."""
+        self._check_new_name(name)
+        self._user_observables.append((name, name, func, dict(params or {}), unit, float(every), list(at)))
+
+    def add_callback(self, name: str, func, *, every: float = 0.0, at=(), params=None) -> None:
+        """Call ``func(ctx, **params)`` every ``every`` s of shaking and at the times ``at`` [s]
+        (see :class:`~taichigran.run.operations.EventContext` for ``ctx``)."""
+        self._check_new_name(name)
+        if not every and not at:
+            raise InputError(f"{name}: a callback needs every (s) or at (s)")
+        self._callbacks.append((name, name, func, dict(params or {}), float(every), list(at)))
+
+    def _user_operations(self) -> list:
+        from .operations import RecordObservable, RunCallback, hook_trigger
+
+        dt, end = self.plan.dt, self.plan.shake_steps
+        ops = [RecordObservable(name, func, params, unit,
+                                hook_trigger(every, at, dt, self.cfg.output.observable_interval, always=(0, end)),
+                                self.writer, label)
+               for name, label, func, params, unit, every, at in self._user_observables]
+        ops += [RunCallback(name, func, params, hook_trigger(every, at, dt), label)
+                for name, label, func, params, every, at in self._callbacks]
+        return ops
+
     def _build_operations(self, radius) -> None:
         from .msd import MSDAccumulator
         from .observables import packing_fraction_centers
@@ -214,6 +288,7 @@ class Run:
         self.operations.append(WriteFrames(self.writer, p.frame_trigger()))
         self._observables_op = WriteObservables(self.writer, p.observable_trigger())
         self.operations.append(self._observables_op)
+        self.operations += self._user_operations()
 
     # ---- execution --------------------------------------------------------------------------------------
     def execute(self, stop_at_step: int | None = None) -> RunResult:
@@ -245,6 +320,9 @@ class Run:
                             if self._last_checkpoint_step is not None else "no checkpoint was written")
                     where = (f"at shaking t = {self.sim.shaking_time:.6g} s" if self.writer is not None
                              else "before shaking (insertion or settling)")
+                    forces = [] if isinstance(exc, HookError) else list(getattr(self.sim, "extra_force_names", []))
+                    if forces:
+                        exc = f"{exc} (with the force hooks {', '.join(forces)} in the step: check them first)"
                     msg = f"{where}: {exc}; {kept}"
                     self.log(f"simulation failed {msg}")
                     raise SimulationError(msg) from None
@@ -298,9 +376,16 @@ class Run:
             self.log(f"initial.from: {s.description}")
         protocol.start_shaking(sim)
         radius = sim.get_state()["radius"]
+        shapes = {}
+        if self._user_observables:  # their shapes, from their values at step 0
+            ctx = self._context(0)
+            for op in self._user_operations():
+                if hasattr(op, "evaluate"):
+                    shapes[op.name] = (op.evaluate(ctx).shape, op.unit)
         self.writer = TrajectoryWriter(
             self.trajectory_path, radius=radius, mass=sim.get_state()["mass"], config=cfg,
             msd_layout=None if not (plan.waiting_steps and plan.shake_steps > 0) else self._msd_layout(radius),
+            user_observables=shapes, code=[r.as_dict() for r in self.hooks.records] if self.hooks else (),
         )
         self._build_operations(radius)
         self._events(0)
@@ -315,13 +400,23 @@ class Run:
             per_particle_lag_steps=p.per_particle_lag_steps, radius=radius, body_point_radius=o.body_point_radius,
         ).layout()
 
-    def _events(self, step: int) -> None:
+    def _context(self, step: int):
         from .operations import EventContext
 
-        ctx = EventContext(self.sim, step, self.sim.shaking_time)
+        latest = self._observables_op.latest if self._observables_op is not None else {}
+        return EventContext(self.sim, step, self.sim.shaking_time, observables=latest, log=self.log)
+
+    def _events(self, step: int, everything: bool = False) -> None:
+        """The operations whose trigger fires at ``step`` (``everything``: and the frame and all
+        observables, wherever their triggers are)."""
+        from .operations import RecordObservable, WriteFrames, WriteObservables
+
+        ctx = self._context(step)
         for op in self.operations:
-            if op.trigger(step):
+            if op.trigger(step) or (everything and isinstance(op, (WriteFrames, WriteObservables, RecordObservable))):
                 op.act(ctx)
+        if ctx.stop_reason is not None and self._stop_request is None:
+            self._stop_request = ctx.stop_reason
 
     def _next_event(self, step: int) -> int:
         candidates = [self.plan.shake_steps, self.plan.chunk_trigger().next_after(step)]
@@ -346,6 +441,8 @@ class Run:
             if step != nxt:
                 raise SimulationError(f"the engine's shaking clock reads {step}, expected {nxt}")
             self._events(step)
+            if self._stop_request is not None:
+                return self._finish_early(step, started, t_phase, step_phase)
             now = time.monotonic()
             rate = (step - step_phase) / max(now - t_phase, 1e-9)
             phi = self._observables_op.latest.get("packing_fraction_centers") if self._observables_op else None
@@ -368,6 +465,16 @@ class Run:
             phi = self._observables_op.latest["packing_fraction_centers"]
             msg += f", final packing fraction {phi:.4f}" if math.isfinite(phi) else \
                 f", final packing fraction undefined: {UNDEFINED_REASONS['centers']}"
+        self.log(msg)
+        return RunResult("done", self.directory, step, msg)
+
+    def _finish_early(self, step: int, started: float, t_phase: float, step_phase: int) -> RunResult:
+        """A callback asked to stop: the frame, observables and (r)MSD at this step, a complete checkpoint."""
+        self._events(step, everything=True)
+        self._checkpoint(started, complete=True)
+        record_throughput(self.cfg, step - step_phase, time.monotonic() - t_phase)
+        self.progress.stop()
+        msg = f"done: stopped at shaking step {step} (t = {self.sim.shaking_time:.6g} s) by a callback: {self._stop_request}"
         self.log(msg)
         return RunResult("done", self.directory, step, msg)
 
@@ -399,12 +506,20 @@ class Run:
                  "engine_step": int(sim.step_count), "complete": bool(complete), "wall_time": float(wall),
                  "version": __version__},
             msd=self.msd.state_dict() if self.msd is not None else None,
-            writers={"frames": self.writer.frames_written, "observables": self.writer.observables_written},
+            writers=self._writer_counts(),
             config_toml=self.cfg.to_toml(),
         )
+        if self.hooks is not None and self.hooks.sha256:
+            ck.run["code_sha256"] = dict(self.hooks.sha256)
         self.writer.flush()
         save_checkpoint(self.checkpoint_path, ck)
         self._last_checkpoint_step = int(sim.shaking_steps)
+
+    def _writer_counts(self) -> dict:
+        counts = {"frames": self.writer.frames_written, "observables": self.writer.observables_written}
+        if self.writer.user_observables_written:
+            counts["user_observables"] = self.writer.user_observables_written
+        return counts
 
     @contextlib.contextmanager
     def _signal_handlers(self):

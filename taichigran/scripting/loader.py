@@ -90,6 +90,21 @@ def _file_sha256(path: str) -> str:
         return hashlib.sha256(fh.read()).hexdigest()
 
 
+def absolute_spec(spec: str, base_dir: str | os.PathLike) -> str:
+    """``spec`` with its module rewritten as the absolute path of its file when it names a
+    ``.py`` file relative to ``base_dir`` (or ``<base_dir>/<module>.py`` exists); other specs
+    (importable modules, absolute paths, malformed ones) unchanged. Imports nothing."""
+    if not isinstance(spec, str) or spec.count(":") != 1:
+        return spec
+    module, name = (part.strip() for part in spec.split(":"))
+    if not module or not name:
+        return spec
+    path = _module_file(module, os.fspath(base_dir))
+    if path is None or os.path.isabs(module) or not os.path.isfile(path):
+        return spec
+    return f"{os.path.abspath(path)}:{name}"
+
+
 def load(spec: str, base_dir: str | os.PathLike | None = None, *, what: str = "hook") -> tuple[object, HookSource]:
     """The object named by ``spec`` ("module:name") and its :class:`HookSource`.
 

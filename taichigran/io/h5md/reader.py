@@ -177,16 +177,33 @@ class TrajectoryReader:
             v = g["value"]
             n = min(v.shape[0], g["step"].shape[0], g["time"].shape[0])
             # the units of taichigran's own observables are those of the format; reading the
-            # variable-length attribute would touch HDF5's unchecked global heap
+            # variable-length attribute would touch HDF5's unchecked global heap (a user
+            # observable's is fixed-length)
             unit = OBSERVABLE_UNITS[name] if name in OBSERVABLE_UNITS else _unit(v)
             return Series(step=np.asarray(g["step"][:n], dtype=np.int64), time=np.asarray(g["time"][:n]),
-                          value=np.asarray(v[:n], dtype=np.float64), unit=unit)
+                          value=np.asarray(v[:n], dtype=np.float64), unit=unit or None)
+
+    def code(self) -> list[dict]:
+        """The user code the run loaded (``/parameters/hooks``): name, kind, spec, file, sha256 each."""
+        with self._reading("/parameters/hooks"):
+            g = self._file.get("parameters/hooks")
+            if g is None:
+                return []
+            return [{k: as_text(g[name].attrs[k]).strip() for k in g[name].attrs} for name in g]
+
+    @property
+    def user_observable_names(self) -> list[str]:
+        """The observables of the run's ``[hooks]`` (each on its own clock: :meth:`observable`)."""
+        return [k for k in self.observable_names if k not in OBSERVABLE_UNITS]
 
     def observables(self) -> dict:
-        """All scalar observables: dict name -> (T,) values, plus ``step`` and ``time`` (T,)."""
+        """All built-in scalar observables (on one shared clock): dict name -> (T,) values, plus
+        ``step`` and ``time`` (T,). The user observables: :meth:`observable`."""
         out = {}
         n = None
         for name in self.observable_names:
+            if name not in OBSERVABLE_UNITS:
+                continue
             s = self.observable(name)
             n = len(s.value) if n is None else min(n, len(s.value))
             out[name] = s

@@ -42,11 +42,18 @@ class TrajectoryWriter:
         particle's own radius). The results start as NaN and are filled by :meth:`write_msd`.
     author : str, optional
         ``/h5md/author/name`` (default: the login name).
+    user_observables : dict, optional
+        ``{name: (shape, unit)}``: the user observables (``[hooks]``), each an element
+        ``/observables/NAME`` with its own ``step``/``time`` and values of that shape (``()``: a
+        number), ``unit`` in H5MD notation ("" or None: dimensionless).
+    code : list of dict, optional
+        The user code of the run (name, kind, spec, file, sha256 each), stored as the attributes
+        of ``/parameters/hooks/NAME``.
 
     Use :meth:`open_existing` to continue a file after a resume.
     """
 
-    def __init__(self, path, *, radius, mass, config, msd_layout=None, author=None):
+    def __init__(self, path, *, radius, mass, config, msd_layout=None, author=None, user_observables=None, code=()):
         h5py = h5py_module()
         from ... import __version__
 
@@ -102,6 +109,16 @@ class TrajectoryWriter:
                 self._new_value(g, (), unit)
             if msd_layout is not None:
                 self._create_msd(obs, msd_layout)
+            for name, (shape, unit) in (user_observables or {}).items():
+                if name in obs:
+                    raise InputError(f"observable name {name!r} is taken by a built-in one; rename the hook")
+                g = obs.create_group(name)
+                self._new_step_time(g)
+                d = g.create_dataset("value", shape=(0,) + tuple(shape), maxshape=(None,) + tuple(shape),
+                                     dtype=np.float64, chunks=(max(1, 1024 // max(1, int(np.prod(shape)))),) + tuple(shape),
+                                     **COMPRESSION)
+                if unit:  # fixed-length: in the checksummed object header (see the reader)
+                    d.attrs["unit"] = np.bytes_(unit.encode("ascii"))
 
             par = f.create_group("parameters")
             # fixed-length text: in the checksummed object header (HDF5 keeps variable-length
@@ -110,9 +127,17 @@ class TrajectoryWriter:
             par.attrs.create("config_toml", np.bytes_(toml), dtype=h5py.string_dtype("utf-8", max(1, len(toml))))
             par.attrs["config_toml_sha256"] = np.bytes_(hashlib.sha256(toml).hexdigest())
             for section, table in config.to_dict().items():
+                if section == "hooks":
+                    continue  # below, with the code's files and hashes
                 s = par.create_group(section)
                 for key, value in table.items():
                     s.attrs[key] = attr_value(value)
+            if code:
+                hooks = par.create_group("hooks")
+                for record in code:
+                    g = hooks.create_group(record["name"])
+                    for key, value in record.items():
+                        g.attrs[key] = np.bytes_(str(value).encode("utf-8") or b" ")
             f.flush()
             f.swmr_mode = True  # every object exists now; from here on the file only grows
         except BaseException:
@@ -173,13 +198,16 @@ class TrajectoryWriter:
         first = next(iter(self._obs_groups.values()))
         self._obs_step, self._obs_time = first["step"], first["time"]
         self._msd = f["observables/msd"] if "msd" in f["observables"] else None
+        self._user = {name: f["observables"][name] for name in f["observables"]
+                      if name not in OBSERVABLE_UNITS and name != "msd"}
 
     # ---- reopening (resume) -----------------------------------------------------------------------
     @classmethod
-    def open_existing(cls, path, *, frames: int, observables: int) -> "TrajectoryWriter":
-        """Reopen a trajectory written by this class and truncate it to ``frames`` frames and
-        ``observables`` observable rows (the counts stored in a checkpoint): whatever was written
-        after that checkpoint is dropped and will be written again identically.
+    def open_existing(cls, path, *, frames: int, observables: int, user_observables=None) -> "TrajectoryWriter":
+        """Reopen a trajectory written by this class and truncate it to ``frames`` frames,
+        ``observables`` observable rows and ``user_observables`` ({name: rows}) rows of the user
+        observables (the counts stored in a checkpoint): whatever was written after that
+        checkpoint is dropped and will be written again identically.
 
         A file still marked open by a writer that was killed, or one in a format older than SWMR,
         is first rebuilt (:func:`rebuild`). The rows kept are read once first
@@ -224,6 +252,11 @@ class TrajectoryWriter:
             )
         try:
             self._truncate(frames, observables)
+            for name, rows in (user_observables or {}).items():
+                g = self._user[name]
+                for d in (g["step"], g["time"], g["value"]):
+                    d.resize(int(rows), axis=0)
+            self._file.flush()
             self._file.swmr_mode = True
         except (OSError, RuntimeError, ValueError) as exc:
             self._file.close()
@@ -291,6 +324,26 @@ class TrajectoryWriter:
         self._append(self._obs_time, float(time))
         for name, g in self._obs_groups.items():
             self._append(g["value"], float(values[name]))
+        self._file.flush()
+
+    @property
+    def user_observables_written(self) -> dict:
+        """{name: rows} of the user observables."""
+        return {name: int(g["step"].shape[0]) for name, g in self._user.items()}
+
+    def last_user_observable_step(self, name: str) -> int | None:
+        d = self._user[name]["step"]
+        return int(d[d.shape[0] - 1]) if d.shape[0] else None
+
+    def write_user_observable(self, name: str, step: int, time: float, value):
+        """Append one value (of the shape given at creation) of the user observable ``name``. Flushes."""
+        g = self._user[name]
+        value = np.asarray(value, dtype=np.float64)
+        if value.shape != g["value"].shape[1:]:
+            raise ValueError(f"observable {name}: value of shape {value.shape}, expected {g['value'].shape[1:]}")
+        self._append(g["step"], int(step))
+        self._append(g["time"], float(time))
+        self._append(g["value"], value)
         self._file.flush()
 
     def write_msd(self, means: dict, packing_fraction=None, per_particle: dict | None = None):
