@@ -140,6 +140,13 @@ class RunData:
         return self._observable_names
 
     @property
+    def user_observable_names(self) -> tuple:
+        """The observables of the run's hooks (not taichigran's own, each on its own clock)."""
+        from ..io.h5md.layout import OBSERVABLE_UNITS
+
+        return tuple(n for n in self._observable_names if n not in OBSERVABLE_UNITS)
+
+    @property
     def has_frames(self) -> bool:
         return self._n_frames > 0
 

@@ -16,9 +16,10 @@ from . import figures as fg
 from .fields import VelocityField
 from .figure_style import waiting_time_colors
 from .packing import PackingFraction
+from .user_observables import entries_of, figure_observables
 
 #: the figures ``analyze(figures=...)`` chooses from
-FIGURES = ("phi", "msd", "rmsd", "parameter", "fields", "dws")
+FIGURES = ("phi", "msd", "rmsd", "parameter", "fields", "dws", "observables")
 #: file stems of the figures (``profile`` comes with ``phi``)
 FIGURE_FILES = {
     "phi": "fig1_packing_fraction",
@@ -28,6 +29,7 @@ FIGURE_FILES = {
     "parameter": "fig4_parameter",
     "fields": "fig5_velocity_fields",
     "dws": "fig6_dws_g1",
+    "observables": "observables",
 }
 
 
@@ -107,6 +109,13 @@ def draw_figures(wanted, results, ensembles, out_dir, lindemann, lag_used, fit_w
             written["dws"] = fg.figure_dws(entries, stem("dws"), dws_model.describe())
         else:
             skipped["dws"] = "no MSD curves to predict g1 from"
+
+    if "observables" in wanted:  # the user observables ([hooks] observable), where there are any
+        entries = entries_of(ensembles)
+        if entries:
+            written["observables"] = figure_observables(entries, stem("observables"))
+        elif set(wanted) != set(FIGURES):  # asked for by name
+            skipped["observables"] = "no user observables in the runs (a preset's [hooks.NAME] observable)"
     return written, skipped
 
 

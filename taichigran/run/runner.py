@@ -413,7 +413,10 @@ class Run:
 
         ctx = self._context(step)
         for op in self.operations:
-            if op.trigger(step) or (everything and isinstance(op, (WriteFrames, WriteObservables, RecordObservable))):
+            if everything:  # each of these skips a step it has already written
+                if isinstance(op, (WriteFrames, WriteObservables, RecordObservable)):
+                    op.act(ctx)
+            elif op.trigger(step):
                 op.act(ctx)
         if ctx.stop_reason is not None and self._stop_request is None:
             self._stop_request = ctx.stop_reason
