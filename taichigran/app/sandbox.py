@@ -16,7 +16,9 @@ arrows     orbit the camera           + / -  zoom; left-drag in the view also or
 
 The panel has sliders for the shaking amplitude and frequency and the pair and wall friction
 (applied live; a friction the time step cannot resolve is refused, with the reason shown), and
-shows t, phi (centres' bounding box, the paper's definition), Gamma and the speed.
+shows t, phi (centres' bounding box, the paper's definition), Gamma and the speed. The
+preset's ``[hooks]`` run too (:mod:`taichigran.app.hook_panel`): the force hooks in the step,
+with a slider for each of their parameters, the observables' latest values, the callbacks.
 Needs a display (or Xvfb) and a Vulkan device; without a display it says so and points to
 ``taichigran render``.
 """
@@ -95,6 +97,10 @@ class Sandbox:
         self.shots = 0
         self.sim = None
         self.draw_time = 0.0
+        from ..scripting.hooks import load_hooks
+        from .hook_panel import HookPanel
+
+        self.hook_panel = HookPanel(load_hooks(cfg), log=self.log)
 
     # ---- simulation ------------------------------------------------------------------------------
     def reset(self):
@@ -103,7 +109,8 @@ class Sandbox:
 
         if self.sim is not None:
             self.sim.close()
-        self.sim = Simulation(self.cfg0)
+        self.sim = Simulation(self.cfg0, extra_forces=self.hook_panel.extra_forces())
+        self.hook_panel.reset()
         protocol.insert_particles(self.sim)
         self.phase = "settling"
         self.reference = None
@@ -138,6 +145,12 @@ class Sandbox:
         if not self.fixed_steps:  # step at least as long as a redraw takes, and at least 1/30 s
             target = max(1 / 30, self.draw_time)
             self.steps = int(min(max(self.steps * min(max(target / max(elapsed, 1e-9), 0.5), 2.0), 1), 200000))
+        self.hook_panel.after_steps(self.sim)
+        if self.hook_panel.stop_reason is not None:
+            self.message = f"stopped by a hook: {self.hook_panel.stop_reason} (Space resumes)"
+            self.log(self.message)
+            self.hook_panel.stop_reason = None
+            self.paused = True
         if self.phase == "settling" and protocol.at_rest(self.sim):
             self.log(f"settled after {self.sim.time:.4g} s")
             self.start_shaking()
@@ -316,6 +329,7 @@ class Sandbox:
                 canvas.set_background_color((0.96, 0.96, 0.97))
                 canvas.scene(ti_scene)
                 self.panel(self.window.get_gui(), frame)
+                self.hook_panel.draw(self.window.get_gui(), self.sim)
                 if self.want_screenshot:
                     self.screenshot()
                     self.want_screenshot = False

@@ -50,6 +50,7 @@ from .directory import RunDirectoryLock, check_output_dir, load_run_config, prep
 from .plan import Plan, record_throughput
 from .operations import HookError
 from .progress import Progress, RunLog
+from .user_code import UserCode
 
 
 
@@ -94,9 +95,7 @@ class Run:
         self._signal = None
         self._last_checkpoint_step = None
         self._wall_spent = 0.0
-        self.hooks = None  # the loaded scripting.hooks.Hooks of cfg
-        self._user_observables: list = []  # (name, label, func, params, unit, every, at)
-        self._callbacks: list = []  # (name, label, func, params, every, at)
+        self.user_code = UserCode()  # the observables and callbacks of the hooks and of add_*
         self._stop_request = None
 
     @property
@@ -137,7 +136,7 @@ class Run:
                 fh.write(cfg.to_toml())
             record_code(directory, hooks.records)
             run = cls(cfg, directory, plan, sim, quiet=quiet, progress=progress)
-            run._take_hooks(hooks)
+            run.user_code = UserCode.from_hooks(hooks)
         except BaseException:
             lock.release()
             raise
@@ -182,17 +181,11 @@ class Run:
         from ..engine.simulation import Simulation
         from ..scripting.hooks import load_hooks
 
-        hooks = load_hooks(cfg)
-        recorded = ck.run.get("code_sha256", {})
-        for name, digest in hooks.sha256.items():
-            if name in recorded and recorded[name] != digest and not allow_changed_code:
-                record = next(r for r in hooks.records if r.name == name)
-                raise InputError(f"{name}: {record.file} changed since the run started (sha256 {digest[:12]}..., "
-                                 f"recorded {recorded[name][:12]}...; the original is in {directory}/hooks/); "
-                                 "resume with --allow-changed-hooks to use it anyway")
-        sim = Simulation(cfg, extra_forces=hooks.extra_forces())
+        user_code = UserCode.from_hooks(load_hooks(cfg))
+        user_code.check_unchanged(ck.run.get("code_sha256", {}), directory, allow_changed_code)
+        sim = Simulation(cfg, extra_forces=user_code.hooks.extra_forces())
         run = cls(cfg, directory, plan, sim, quiet=quiet, progress=progress)
-        run._take_hooks(hooks)
+        run.user_code = user_code
         run._fresh = False
         run._complete = bool(ck.run.get("complete", False))
         run._wall_spent = float(ck.run.get("wall_time", 0.0))
@@ -229,47 +222,19 @@ class Run:
         return run
 
     # ---- user code --------------------------------------------------------------------------------
-    def _take_hooks(self, hooks) -> None:
-        self.hooks = hooks
-        for h in hooks.observables:
-            self._user_observables.append((h.name, h.label, h.obj, h.hook.params, h.hook.unit, h.hook.every, h.hook.at))
-        for h in hooks.callbacks:
-            self._callbacks.append((h.name, h.label, h.obj, h.hook.params, h.hook.every, h.hook.at))
-
-    def _check_new_name(self, name: str) -> None:
-        from ..io.h5md import OBSERVABLE_UNITS
-
-        if self.writer is not None:
-            raise InputError(f"{name}: observables and callbacks must be added before the run executes")
-        taken = {n for n, *_ in self._user_observables} | {n for n, *_ in self._callbacks}
-        if not str(name).isidentifier() or name in taken or name in OBSERVABLE_UNITS or name == "msd":
-            raise InputError(f"{name!r}: a hook name must be a new identifier (not a built-in observable)")
-
     def add_observable(self, name: str, func, *, unit: str = "", every: float = 0.0, at=(), params=None) -> None:
         """Record ``func(ctx, **params)`` (a number or a fixed-shape array) as ``/observables/NAME``
-        every ``every`` s of shaking (default output.observable_interval) and at the times ``at``."""
-        self._check_new_name(name)
-        self._user_observables.append((name, name, func, dict(params or {}), unit, float(every), list(at)))
+        every ``every`` s of shaking (default output.observable_interval) and at the times ``at``
+        (before :meth:`execute`; see :class:`~taichigran.run.operations.EventContext` for ``ctx``)."""
+        if self.writer is not None:
+            raise InputError(f"{name}: observables must be added before the run executes")
+        self.user_code.add("observable", name, func, every=every, at=at, params=params, unit=unit)
 
     def add_callback(self, name: str, func, *, every: float = 0.0, at=(), params=None) -> None:
-        """Call ``func(ctx, **params)`` every ``every`` s of shaking and at the times ``at`` [s]
-        (see :class:`~taichigran.run.operations.EventContext` for ``ctx``)."""
-        self._check_new_name(name)
-        if not every and not at:
-            raise InputError(f"{name}: a callback needs every (s) or at (s)")
-        self._callbacks.append((name, name, func, dict(params or {}), float(every), list(at)))
-
-    def _user_operations(self) -> list:
-        from .operations import RecordObservable, RunCallback, hook_trigger
-
-        dt, end = self.plan.dt, self.plan.shake_steps
-        ops = [RecordObservable(name, func, params, unit,
-                                hook_trigger(every, at, dt, self.cfg.output.observable_interval, always=(0, end)),
-                                self.writer, label)
-               for name, label, func, params, unit, every, at in self._user_observables]
-        ops += [RunCallback(name, func, params, hook_trigger(every, at, dt), label)
-                for name, label, func, params, every, at in self._callbacks]
-        return ops
+        """Call ``func(ctx, **params)`` every ``every`` s of shaking and at the times ``at`` [s]."""
+        self.user_code.add("callback", name, func, every=every, at=at, params=params)
+        if self.writer is not None:
+            self.operations += self.user_code.operations(self.plan, self.cfg, self.writer)[-1:]
 
     def _build_operations(self, radius) -> None:
         from .msd import MSDAccumulator
@@ -288,7 +253,7 @@ class Run:
         self.operations.append(WriteFrames(self.writer, p.frame_trigger()))
         self._observables_op = WriteObservables(self.writer, p.observable_trigger())
         self.operations.append(self._observables_op)
-        self.operations += self._user_operations()
+        self.operations += self.user_code.operations(p, self.cfg, self.writer)
 
     # ---- execution --------------------------------------------------------------------------------------
     def execute(self, stop_at_step: int | None = None) -> RunResult:
@@ -376,16 +341,11 @@ class Run:
             self.log(f"initial.from: {s.description}")
         protocol.start_shaking(sim)
         radius = sim.get_state()["radius"]
-        shapes = {}
-        if self._user_observables:  # their shapes, from their values at step 0
-            ctx = self._context(0)
-            for op in self._user_operations():
-                if hasattr(op, "evaluate"):
-                    shapes[op.name] = (op.evaluate(ctx).shape, op.unit)
+        shapes = self.user_code.observable_shapes(self._context(0), plan, cfg) if self.user_code.has_observables else {}
         self.writer = TrajectoryWriter(
             self.trajectory_path, radius=radius, mass=sim.get_state()["mass"], config=cfg,
             msd_layout=None if not (plan.waiting_steps and plan.shake_steps > 0) else self._msd_layout(radius),
-            user_observables=shapes, code=[r.as_dict() for r in self.hooks.records] if self.hooks else (),
+            user_observables=shapes, code=[r.as_dict() for r in self.user_code.records],
         )
         self._build_operations(radius)
         self._events(0)
@@ -512,8 +472,8 @@ class Run:
             writers=self._writer_counts(),
             config_toml=self.cfg.to_toml(),
         )
-        if self.hooks is not None and self.hooks.sha256:
-            ck.run["code_sha256"] = dict(self.hooks.sha256)
+        if self.user_code.sha256:
+            ck.run["code_sha256"] = self.user_code.sha256
         self.writer.flush()
         save_checkpoint(self.checkpoint_path, ck)
         self._last_checkpoint_step = int(sim.shaking_steps)
