@@ -12,6 +12,10 @@ noisy machine. ms/step is the total time over all rounds; the per-round ratios a
 The Verlet skin is a performance setting (the trajectory is bitwise the same for every skin):
 taichigran runs with its default (0.03 d), LAMMPS with ``--lammps-skin`` (default 0.1 d, which
 ran LAMMPS at least as fast as 0.03 d here); both are printed.
+
+``--hook drag`` adds, per friction coefficient, the same case with an extra force compiled into
+the step (:func:`air_drag`, linear and quadratic air drag, as ``apps/examples/drag.py``), timed
+in rounds alternating with the plain case, and prints what the hook costs per step.
 """
 
 import math
@@ -26,6 +30,39 @@ from .config import Config
 
 PAPER_N = 20000
 PAPER_BOX = 0.004
+
+#: the extra forces ``--hook`` can add: name -> (function name in this module, parameters)
+BENCH_HOOKS = {"drag": ("air_drag", {"gamma": 20.0, "beta": 1e3})}
+
+
+def _air_drag():
+    import taichi as ti
+
+    @ti.func
+    def air_drag(i, x, v, omega, radius, mass, t, p):
+        """F = -m (gamma + beta |v|) v [N], no torque (gamma [1/s], beta [1/m])."""
+        return -mass * (p.gamma + p.beta * v.norm()) * v, ti.Vector([0.0, 0.0, 0.0])
+
+    return air_drag
+
+
+_HOOK_FUNCS: dict = {}
+
+
+def bench_hook(name: str) -> list:
+    """The extra force terms of ``--hook NAME`` (empty for "")."""
+    if not name:
+        return []
+    from .engine.extra_forces import ExtraForce
+
+    if name not in BENCH_HOOKS:
+        from .errors import InputError
+
+        raise InputError(f"--hook must be one of {', '.join(BENCH_HOOKS)}, got {name!r}")
+    func_name, params = BENCH_HOOKS[name]
+    if func_name not in _HOOK_FUNCS:
+        _HOOK_FUNCS[func_name] = {"air_drag": _air_drag}[func_name]()
+    return [ExtraForce(name, _HOOK_FUNCS[func_name], params)]
 
 
 def cache_dir() -> str:
@@ -106,15 +143,16 @@ def field_bytes(sim) -> int:
 
 
 def time_engine(packing: dict, xmu: float, steps: int, warmup: int, arch: str, threads: int,
-                keep_state: bool = True) -> dict:
-    """ms/step of our engine on the packing, shaken, after warm-up."""
+                keep_state: bool = True, hook: str = "") -> dict:
+    """ms/step of our engine on the packing, shaken, after warm-up (``hook``: with the extra
+    force of :data:`BENCH_HOOKS` compiled in)."""
     from .engine.simulation import Simulation
 
     n = len(packing["radius"])
     box = packing["box"]
     cfg = bench_config(n, float(box[0]), float(box[2]), xmu, arch=arch, threads=threads)
     t0 = time.perf_counter()
-    sim = Simulation(cfg)
+    sim = Simulation(cfg, extra_forces=bench_hook(hook))
     sim.set_state(position=packing["position"], radius=packing["radius"])
     sim.start_shaking()
     sim.step(1)
@@ -131,7 +169,7 @@ def time_engine(packing: dict, xmu: float, steps: int, warmup: int, arch: str, t
         "simulated_s_per_hour": 3600.0 / (elapsed / steps) * cfg.run.dt, "dt": cfg.run.dt,
         "schedule": f"{sim.workers} workers" if sim.workers else "per-step kernels", "backend": sim.device["backend"],
         "bytes_per_particle": field_bytes(sim) / n, "rebuilds": sim.nlist.rebuilds, "skin": cfg.skin,
-        "contacts_per_particle": sim.coordination_number(), "state": state, "cfg": cfg,
+        "contacts_per_particle": sim.coordination_number(), "state": state, "cfg": cfg, "hook": hook,
     }
     sim.close()
     return result
@@ -182,18 +220,22 @@ def round_steps(steps: int, rounds: int) -> list[int]:
 
 
 def run_cases(packing: dict, xmus, steps: int, warmup: int, rounds: int, arch: str, threads: int,
-              lammps_threads: int = 0, lammps_skin: float | None = None) -> list[dict]:
+              lammps_threads: int = 0, lammps_skin: float | None = None, hook: str = "") -> list[dict]:
     """One result per friction coefficient in ``xmus``: our engine on ``packing`` for ``steps``
     timed steps in ``rounds`` rounds (:func:`combine_rounds`); with ``lammps_skin`` [particle
     diameters], each of our rounds is followed by a LAMMPS round on the same state, and the result
     holds ``lammps`` (its combined rounds), ``ratio`` (LAMMPS ms/step over ours) and
-    ``round_ratios``."""
+    ``round_ratios``. With ``hook``, each row is followed by the same case with the extra
+    force, in rounds alternating with the plain ones; it holds ``hook_cost``, its ms/step over
+    the plain row's minus 1."""
     rows = []
     for xmu in xmus:
-        ours_rounds, lammps_rounds = [], []
+        ours_rounds, lammps_rounds, hook_rounds = [], [], []
         for k in round_steps(steps, rounds):
             ours = time_engine(packing, xmu, k, warmup, arch, threads)
             ours_rounds.append(ours)
+            if hook:
+                hook_rounds.append(time_engine(packing, xmu, k, warmup, arch, threads, keep_state=False, hook=hook))
             if lammps_skin is not None:
                 lammps_rounds.append(time_lammps(ours, k, warmup, lammps_threads,
                                                  lammps_skin * ours["cfg"].particles.diameter))
@@ -204,6 +246,10 @@ def run_cases(packing: dict, xmus, steps: int, warmup: int, rounds: int, arch: s
             row["ratio"] = theirs["ms_per_step"] / row["ms_per_step"]
             row["round_ratios"] = [b / a for a, b in zip(row["round_ms_per_step"], theirs["round_ms_per_step"])]
         rows.append(row)
+        if hook_rounds:
+            hooked = combine_rounds(hook_rounds)
+            hooked["hook_cost"] = hooked["ms_per_step"] / row["ms_per_step"] - 1.0
+            rows.append(hooked)
     return rows
 
 

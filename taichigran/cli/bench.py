@@ -29,6 +29,8 @@ def add_arguments(p) -> None:
     p.add_argument("--vs-lammps", action="store_true", help="run LAMMPS on the same state and print the ratio")
     p.add_argument("--lammps-skin", type=float, default=0.1,
                    help="LAMMPS' Verlet skin in particle diameters (default 0.1)")
+    p.add_argument("--hook", default="", choices=("",) + tuple(bench.BENCH_HOOKS),
+                   help="also time each case with this extra force compiled into the step (drag: air drag)")
     p.add_argument("--scaling", default="", help="comma-separated N for a scaling table, e.g. 2000,20000,80000,180000")
     p.add_argument("--json", default="", help="also write the results to this JSON file")
 
@@ -67,7 +69,8 @@ def run(args) -> int:
     progress = Progress()  # the settling of a packing not yet cached takes minutes
     packing = bench.packing_for(args.n, min(args.n, bench.PAPER_N), args.arch, args.threads, log, progress)
     rows = bench.run_cases(packing, xmus, args.steps, args.warmup, args.rounds, args.arch, args.threads,
-                           lammps_threads=threads, lammps_skin=args.lammps_skin if args.vs_lammps else None)
+                           lammps_threads=threads, lammps_skin=args.lammps_skin if args.vs_lammps else None,
+                           hook=args.hook)
 
     table = Table(title=f"taichigran bench: {platform.node()} · {os.cpu_count()} cores · {threads} threads · arch {args.arch}")
     for col in ("engine", "N", "xmu", "skin/d", "ms/step", "particle-steps/s", "sim s / wall h", "compile+setup s"):
@@ -76,20 +79,25 @@ def run(args) -> int:
         table.add_column("speed-up", justify="right")
     for row in rows:
         d = row["cfg"].particles.diameter
-        cells = [f"taichigran ({row['schedule']})", str(row["n"]), f"{row['xmu']:g}", f"{row['skin'] / d:.2g}",
+        engine = f"taichigran ({row['schedule']})" + (f" + {row['hook']} hook" if row.get("hook") else "")
+        cells = [engine, str(row["n"]), f"{row['xmu']:g}", f"{row['skin'] / d:.2g}",
                  f"{row['ms_per_step']:.3f}",
                  f"{row['particle_steps_per_s']:.3g}", f"{row['simulated_s_per_hour']:.3g}",
                  f"{row['compile_and_setup_s']:.1f}"]
         if args.vs_lammps:
-            cells.append(f"{row['ratio']:.2f}x")
+            cells.append(f"{row['ratio']:.2f}x" if "ratio" in row else "")
         table.add_row(*cells)
-        if args.vs_lammps:
+        if args.vs_lammps and "lammps" in row:
             lam = row["lammps"]
             table.add_row(lam["engine"], str(lam["n"]), f"{lam['xmu']:g}", f"{lam['skin'] / d:.2g}", f"{lam['ms_per_step']:.3f}",
                           f"{lam['particle_steps_per_s']:.3g}", f"{lam['simulated_s_per_hour']:.3g}", "", "")
     console.print(table)
+    for row in rows:
+        if "hook_cost" in row:
+            console.print(f"xmu = {row['xmu']:g}: the {row['hook']} hook costs {100 * row['hook_cost']:+.1f} % per step "
+                          f"(rounds: {', '.join(f'{v:.3f}' for v in row['round_ms_per_step'])} ms/step)")
     if args.vs_lammps and args.rounds > 1:
-        for row in rows:
+        for row in (r for r in rows if "round_ratios" in r):
             console.print(f"xmu = {row['xmu']:g}: speed-up per round " +
                           ", ".join(f"{q:.2f}x" for q in row["round_ratios"]) +
                           f" (median {float(np.median(row['round_ratios'])):.2f}x)")

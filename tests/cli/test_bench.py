@@ -46,6 +46,16 @@ def test_bench_runs_every_case_for_the_steps_asked(tmp_path):
     assert "building the settled packing" not in stdout2
 
 
+def test_bench_with_the_drag_hook_times_it_beside_the_plain_case(tmp_path):
+    result, stdout = run_bench(tmp_path, "--xmu", "0", "--hook", "drag", "--rounds", "2")
+    plain, hooked = result["cases"]
+    assert plain["hook"] == "" and hooked["hook"] == "drag" and hooked["steps"] == plain["steps"] == STEPS
+    assert hooked["round_steps_run"] == plain["round_steps_run"]
+    assert hooked["hook_cost"] == pytest.approx(hooked["ms_per_step"] / plain["ms_per_step"] - 1)
+    assert "the drag hook costs" in stdout
+    assert "+ drag" in " ".join(stdout.split())  # its table row (rich may wrap the cell)
+
+
 @pytest.mark.skipif(not lmp_io.lammps_available(), reason=lmp_io.INSTALL_HINT)
 def test_bench_against_lammps_runs_the_same_steps(tmp_path):
     result, stdout = run_bench(tmp_path, "--xmu", "0", "--vs-lammps", "--threads", "1")
