@@ -133,9 +133,13 @@ def load_hooks(cfg: Config, base_dir=None) -> Hooks:
     """Import and check the code of ``cfg.hooks`` (``base_dir``: where relative module files
     are looked up; :func:`~taichigran.config.load_preset` has already made a preset's absolute),
     and record the "module:name" values of :data:`CODE_FIELDS`. InputError naming the hook."""
+    from ..io.h5md.layout import OBSERVABLE_UNITS
+
     loaded, records = [], []
     for name, hook in cfg.hooks.items():
         label = f"hooks.{name}"
+        if hook.kind == "observable" and (name in OBSERVABLE_UNITS or name == "msd"):
+            raise InputError(f"{label}: the name is taken by a built-in observable (/observables/{name}); rename the hook")
         obj, source = load(hook.spec, base_dir, what=label)
         if hook.kind == "force":
             from ..engine.extra_forces import ExtraForce

@@ -70,6 +70,12 @@ def test_loading_errors_name_the_hook(tmp_path, hooks, message):
     assert "hooks.a" in str(err.value) and message in str(err.value) and "\n" not in str(err.value)
 
 
+def test_an_observable_may_not_take_a_built_in_name(tmp_path):
+    cfg = load_preset(preset(tmp_path, '[hooks.coordination_number]\nobservable = "code.py:top"\n'))
+    with pytest.raises(InputError, match="hooks.coordination_number: the name is taken by a built-in observable"):
+        load_hooks(cfg)
+
+
 def test_specs_next_to_the_preset_become_absolute_and_round_trip(tmp_path):
     cfg = load_preset(preset(tmp_path, '[hooks.drag]\nforce = "code.py:drag"\nparams = {gamma = 2.0}\n'
                                        '[hooks.top]\nobservable = "code:top"\nevery = 1e-3\nunit = "m"\n'))
