@@ -20,7 +20,9 @@ shows t, phi (centres' bounding box, the paper's definition), Gamma and the spee
 live plots (:mod:`taichigran.app.plots`) of phi(t), the paper's definition beside the
 box-independent bulk one, and of the kinetic energy; the "presets" window rebuilds the
 simulation from any bundled preset (its particles, box and parameters; the device settings of
-the command line are kept).
+the command line are kept). The preset's ``[hooks]`` run too (:mod:`taichigran.app.hook_panel`):
+the force hooks in the step, with a slider for each of their parameters, the observables'
+latest values, the callbacks.
 Needs a display (or Xvfb) and a Vulkan device; without a display it says so and points to
 ``taichigran render``.
 """
@@ -110,6 +112,10 @@ class Sandbox:
         self.sim = None
         self.draw_time = 0.0
         self.compiling = False
+        from ..scripting.hooks import load_hooks
+        from .hook_panel import HookPanel
+
+        self.hook_panel = HookPanel(load_hooks(cfg), log=self.log)
 
     # ---- simulation ------------------------------------------------------------------------------
     def reset(self):
@@ -118,7 +124,8 @@ class Sandbox:
 
         if self.sim is not None:
             self.sim.close()
-        self.sim = Simulation(self.cfg0)
+        self.sim = Simulation(self.cfg0, extra_forces=self.hook_panel.extra_forces())
+        self.hook_panel.reset()
         protocol.insert_particles(self.sim)
         self.plots.clear()
         self.phase = "settling"
@@ -181,6 +188,12 @@ class Sandbox:
             target = max(1 / 30, self.draw_time)
             self.steps = int(min(max(self.steps * min(max(target / max(elapsed, 1e-9), 0.5), 2.0), 1), 200000))
         self.plots.sample(self.sim)
+        self.hook_panel.after_steps(self.sim)
+        if self.hook_panel.stop_reason is not None:
+            self.message = f"stopped by a hook: {self.hook_panel.stop_reason} (Space resumes)"
+            self.log(self.message)
+            self.hook_panel.stop_reason = None
+            self.paused = True
         if self.phase == "settling" and protocol.at_rest(self.sim):
             self.log(f"settled after {self.sim.time:.4g} s")
             self.start_shaking()
@@ -368,6 +381,7 @@ class Sandbox:
                 canvas.scene(ti_scene)
                 self.plots.draw(canvas, lower=(0.005, 0.01), upper=(PANEL_WIDTH - 0.005, 0.36))
                 self.panel(self.window.get_gui(), frame)
+                self.hook_panel.draw(self.window.get_gui(), self.sim)
                 if self.want_screenshot:
                     self.screenshot()
                     self.want_screenshot = False

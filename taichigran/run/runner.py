@@ -13,6 +13,16 @@ step axis of everything written.
 >>> result = run.execute()                       # RunResult(status="done", ...)
 >>> Run.resume("runs/quick").execute()           # after an interruption: bitwise the same result
 
+User code (:mod:`taichigran.scripting.hooks`): the preset's ``[hooks]`` are loaded and checked
+in :meth:`Run.create` before anything is written (force hooks are compiled into the engine, the
+observables and callbacks become operations), their files are copied into ``RUN/hooks/`` with
+their sha256, which the checkpoint keeps: :meth:`Run.resume` refuses a changed file unless
+``allow_changed_code``. From Python, :meth:`Run.add_observable` and :meth:`Run.add_callback` add
+more before :meth:`Run.execute`. A callback may end the run cleanly (``ctx.stop()``: status
+``done``, the last frame, observables and a checkpoint written); user code that raises or
+returns NaN ends it as a SimulationError naming the hook and the step (the CLI exits 3; the data
+written so far and the last checkpoint stay).
+
 Faults: SIGINT/SIGTERM during shaking write a checkpoint, close the files and end with status
 ``interrupted`` (the CLI exits 130); during insertion/settling there is no consistent state to
 save, so the run ends at once without a checkpoint. A blow-up (the engine's SimulationError:
@@ -37,9 +47,11 @@ from .. import __version__
 from ..analysis.packing import UNDEFINED_REASONS
 from ..config import Config, config_from_toml
 from ..errors import ExitCode, InputError, SimulationError
-from .directory import RunDirectoryLock, check_output_dir, load_run_config, prepare_output_dir
+from .directory import RunDirectoryLock, check_output_dir, load_run_config, prepare_output_dir, record_code
 from .plan import Plan, record_throughput
+from .operations import HookError
 from .progress import COMPILING, Progress, RunLog
+from .user_code import UserCode
 
 
 
@@ -84,6 +96,8 @@ class Run:
         self._signal = None
         self._last_checkpoint_step = None
         self._wall_spent = 0.0
+        self.user_code = UserCode()  # the observables and callbacks of the hooks and of add_*
+        self._stop_request = None
 
     @property
     def trajectory_path(self) -> str:
@@ -113,8 +127,10 @@ class Run:
             initial = load_initial_state(cfg)
         check_output_dir(directory, overwrite)
         from ..engine.simulation import Simulation
+        from ..scripting.hooks import load_hooks
 
-        sim = Simulation(cfg)  # checks dt against the drawn particle sizes
+        hooks = load_hooks(cfg)  # imports and checks the user code
+        sim = Simulation(cfg, extra_forces=hooks.extra_forces())  # checks dt, compiles the force hooks
         lock = prepare_output_dir(directory, overwrite)
         try:
             with open(os.path.join(directory, "config.toml"), "w", encoding="utf-8") as fh:
@@ -124,7 +140,9 @@ class Run:
 
                 with open(os.path.join(directory, INITIAL_STATE_FILE), "w", encoding="utf-8") as fh:
                     json.dump(initial.record, fh, indent=2)
+            record_code(directory, hooks.records)
             run = cls(cfg, directory, plan, sim, quiet=quiet, progress=progress)
+            run.user_code = UserCode.from_hooks(hooks)
         except BaseException:
             lock.release()
             raise
@@ -134,16 +152,17 @@ class Run:
         return run
 
     @classmethod
-    def resume(cls, directory, *, quiet: bool = False, progress=None) -> "Run":
+    def resume(cls, directory, *, quiet: bool = False, progress=None, allow_changed_code: bool = False) -> "Run":
         """Continue the run in ``directory`` from its checkpoint, bitwise as if never stopped.
         InputError when the directory, its config, checkpoint or trajectory is missing or damaged,
-        or when another process is using the directory."""
+        when another process is using the directory, or when a hook's file changed since the run
+        started (its sha256 differs from the checkpoint's) unless ``allow_changed_code``."""
         directory = os.path.abspath(os.fspath(directory))
         if not os.path.isdir(directory):
             raise InputError(f"run directory not found: {directory}")
         lock = RunDirectoryLock(directory)
         try:
-            run = cls._resume_locked(directory, quiet=quiet, progress=progress)
+            run = cls._resume_locked(directory, quiet=quiet, progress=progress, allow_changed_code=allow_changed_code)
         except BaseException:
             lock.release()
             raise
@@ -151,7 +170,7 @@ class Run:
         return run
 
     @classmethod
-    def _resume_locked(cls, directory, *, quiet, progress) -> "Run":
+    def _resume_locked(cls, directory, *, quiet, progress, allow_changed_code=False) -> "Run":
         from ..io.checkpoint import load_checkpoint
         from ..io.h5md import TrajectoryWriter
 
@@ -166,9 +185,13 @@ class Run:
         if not os.path.exists(os.path.join(directory, "trajectory.h5")):
             raise InputError(f"{directory} has a checkpoint but no trajectory.h5")
         from ..engine.simulation import Simulation
+        from ..scripting.hooks import load_hooks
 
-        sim = Simulation(cfg)
+        user_code = UserCode.from_hooks(load_hooks(cfg))
+        user_code.check_unchanged(ck.run.get("code_sha256", {}), directory, allow_changed_code)
+        sim = Simulation(cfg, extra_forces=user_code.hooks.extra_forces())
         run = cls(cfg, directory, plan, sim, quiet=quiet, progress=progress)
+        run.user_code = user_code
         run._fresh = False
         run._complete = bool(ck.run.get("complete", False))
         run._wall_spent = float(ck.run.get("wall_time", 0.0))
@@ -180,7 +203,8 @@ class Run:
             if int(sim.shaking_steps) != int(ck.run["shake_step"]):
                 raise InputError("the checkpoint's engine and run clocks disagree")
             run.writer = TrajectoryWriter.open_existing(
-                run.trajectory_path, frames=int(ck.writers["frames"]), observables=int(ck.writers["observables"])
+                run.trajectory_path, frames=int(ck.writers["frames"]), observables=int(ck.writers["observables"]),
+                user_observables={k: int(v) for k, v in ck.writers.get("user_observables", {}).items()},
             )
             if run.writer.rebuilt:
                 run.log(f"trajectory.h5 was {run.writer.rebuilt}: rebuilt (copied object by object) before resuming")
@@ -203,6 +227,21 @@ class Run:
         run._last_checkpoint_step = int(ck.run["shake_step"])
         return run
 
+    # ---- user code --------------------------------------------------------------------------------
+    def add_observable(self, name: str, func, *, unit: str = "", every: float = 0.0, at=(), params=None) -> None:
+        """Record ``func(ctx, **params)`` (a number or a fixed-shape array) as ``/observables/NAME``
+        every ``every`` s of shaking (default output.observable_interval) and at the times ``at``
+        (before :meth:`execute`; see :class:`~taichigran.run.operations.EventContext` for ``ctx``)."""
+        if self.writer is not None:
+            raise InputError(f"{name}: observables must be added before the run executes")
+        self.user_code.add("observable", name, func, every=every, at=at, params=params, unit=unit)
+
+    def add_callback(self, name: str, func, *, every: float = 0.0, at=(), params=None) -> None:
+        """Call ``func(ctx, **params)`` every ``every`` s of shaking and at the times ``at`` [s]."""
+        self.user_code.add("callback", name, func, every=every, at=at, params=params)
+        if self.writer is not None:
+            self.operations += self.user_code.operations(self.plan, self.cfg, self.writer)[-1:]
+
     def _build_operations(self, radius) -> None:
         from .msd import MSDAccumulator
         from .observables import packing_fraction_centers
@@ -220,6 +259,7 @@ class Run:
         self.operations.append(WriteFrames(self.writer, p.frame_trigger()))
         self._observables_op = WriteObservables(self.writer, p.observable_trigger())
         self.operations.append(self._observables_op)
+        self.operations += self.user_code.operations(p, self.cfg, self.writer)
 
     # ---- execution --------------------------------------------------------------------------------------
     def execute(self, stop_at_step: int | None = None) -> RunResult:
@@ -251,6 +291,9 @@ class Run:
                             if self._last_checkpoint_step is not None else "no checkpoint was written")
                     where = (f"at shaking t = {self.sim.shaking_time:.6g} s" if self.writer is not None
                              else "before shaking (insertion or settling)")
+                    forces = [] if isinstance(exc, HookError) else list(getattr(self.sim, "extra_force_names", []))
+                    if forces:
+                        exc = f"{exc} (with the force hooks {', '.join(forces)} in the step: check them first)"
                     msg = f"{where}: {exc}; {kept}"
                     self.log(f"simulation failed {msg}")
                     raise SimulationError(msg) from None
@@ -304,9 +347,11 @@ class Run:
             self.log(f"initial.from: {s.description}")
         protocol.start_shaking(sim)
         radius = sim.get_state()["radius"]
+        shapes = self.user_code.observable_shapes(self._context(0), plan, cfg) if self.user_code.has_observables else {}
         self.writer = TrajectoryWriter(
             self.trajectory_path, radius=radius, mass=sim.get_state()["mass"], config=cfg,
             msd_layout=None if not (plan.waiting_steps and plan.shake_steps > 0) else self._msd_layout(radius),
+            user_observables=shapes, code=[r.as_dict() for r in self.user_code.records],
         )
         self._build_operations(radius)
         self._events(0)
@@ -321,13 +366,26 @@ class Run:
             per_particle_lag_steps=p.per_particle_lag_steps, radius=radius, body_point_radius=o.body_point_radius,
         ).layout()
 
-    def _events(self, step: int) -> None:
+    def _context(self, step: int):
         from .operations import EventContext
 
-        ctx = EventContext(self.sim, step, self.sim.shaking_time)
+        latest = self._observables_op.latest if self._observables_op is not None else {}
+        return EventContext(self.sim, step, self.sim.shaking_time, observables=latest, log=self.log)
+
+    def _events(self, step: int, everything: bool = False) -> None:
+        """The operations whose trigger fires at ``step`` (``everything``: and the frame and all
+        observables, wherever their triggers are)."""
+        from .operations import RecordObservable, WriteFrames, WriteObservables
+
+        ctx = self._context(step)
         for op in self.operations:
-            if op.trigger(step):
+            if everything:  # each of these skips a step it has already written
+                if isinstance(op, (WriteFrames, WriteObservables, RecordObservable)):
+                    op.act(ctx)
+            elif op.trigger(step):
                 op.act(ctx)
+        if ctx.stop_reason is not None and self._stop_request is None:
+            self._stop_request = ctx.stop_reason
 
     def _next_event(self, step: int) -> int:
         candidates = [self.plan.shake_steps, self.plan.chunk_trigger().next_after(step)]
@@ -353,6 +411,8 @@ class Run:
             if step != nxt:
                 raise SimulationError(f"the engine's shaking clock reads {step}, expected {nxt}")
             self._events(step)
+            if self._stop_request is not None:
+                return self._finish_early(step, started, t_phase, step_phase)
             now = time.monotonic()
             rate = (step - step_phase) / max(now - t_phase, 1e-9)
             phi = self._observables_op.latest.get("packing_fraction_centers") if self._observables_op else None
@@ -375,6 +435,16 @@ class Run:
             phi = self._observables_op.latest["packing_fraction_centers"]
             msg += f", final packing fraction {phi:.4f}" if math.isfinite(phi) else \
                 f", final packing fraction undefined: {UNDEFINED_REASONS['centers']}"
+        self.log(msg)
+        return RunResult("done", self.directory, step, msg)
+
+    def _finish_early(self, step: int, started: float, t_phase: float, step_phase: int) -> RunResult:
+        """A callback asked to stop: the frame, observables and (r)MSD at this step, a complete checkpoint."""
+        self._events(step, everything=True)
+        self._checkpoint(started, complete=True)
+        record_throughput(self.cfg, step - step_phase, time.monotonic() - t_phase)
+        self.progress.stop()
+        msg = f"done: stopped at shaking step {step} (t = {self.sim.shaking_time:.6g} s) by a callback: {self._stop_request}"
         self.log(msg)
         return RunResult("done", self.directory, step, msg)
 
@@ -406,12 +476,20 @@ class Run:
                  "engine_step": int(sim.step_count), "complete": bool(complete), "wall_time": float(wall),
                  "version": __version__},
             msd=self.msd.state_dict() if self.msd is not None else None,
-            writers={"frames": self.writer.frames_written, "observables": self.writer.observables_written},
+            writers=self._writer_counts(),
             config_toml=self.cfg.to_toml(),
         )
+        if self.user_code.sha256:
+            ck.run["code_sha256"] = self.user_code.sha256
         self.writer.flush()
         save_checkpoint(self.checkpoint_path, ck)
         self._last_checkpoint_step = int(sim.shaking_steps)
+
+    def _writer_counts(self) -> dict:
+        counts = {"frames": self.writer.frames_written, "observables": self.writer.observables_written}
+        if self.writer.user_observables_written:
+            counts["user_observables"] = self.writer.user_observables_written
+        return counts
 
     @contextlib.contextmanager
     def _signal_handlers(self):
