@@ -80,11 +80,11 @@ def test_sandbox_opens_and_answers_keys(xvfb_display, tmp_path):
                                 capture_output=True, text=True, timeout=20).stdout.split()[0]
         subprocess.run(["xdotool", "windowfocus", "--sync", window], env=env, check=True, timeout=20)
 
-        def press(key, expect):
+        def press(key, expect, timeout=20):
             subprocess.run(["xdotool", "key", key], env=env, check=True, timeout=10)
-            return _wait_for(q, expect, 20, seen)
+            return _wait_for(q, expect, timeout, seen)
 
-        press("c", "colour: speed")
+        press("c", "colour: speed", timeout=120)  # the first key waits for the first frame: the kernels compile
         press("space", "paused")
         line = press("p", "screenshot saved to")
         press("space", "resumed")
