@@ -9,6 +9,15 @@ are split into ``--rounds`` rounds (default 3); with ``--vs-lammps`` each of our
 followed by a LAMMPS round on the same state, so that both engines sample the same minutes of a
 noisy machine. ms/step is the total time over all rounds; the per-round ratios are printed too.
 
+``--from FILE`` benchmarks another packing instead: a LAMMPS data file (``atom_style sphere``,
+e.g. LAMMPS' own ``write_data`` after sedimenting in LAMMPS) or a taichigran checkpoint, its box
+taken as the container and its bed put on the floor. ``--order`` decides the order in which the
+engine gets the particles: ``sorted`` (default: sorted by the engine's own spatial order),
+``shuffled`` (a random permutation; the engine then reorders as it does for any input) or
+``as-is`` (the file's order, with the engine's reordering off, for comparison). ``--shaken S``
+adds, per friction coefficient, the speed after S simulated seconds of shaking (the bed mixed)
+beside the speed at the start of shaking.
+
 The Verlet skin is a performance setting (the trajectory is bitwise the same for every skin):
 taichigran runs with its default (0.03 d), LAMMPS with ``--lammps-skin`` (default 0.1 d, which
 ran LAMMPS at least as fast as 0.03 d here); both are printed.
@@ -26,6 +35,8 @@ from .config import Config
 
 PAPER_N = 20000
 PAPER_BOX = 0.004
+ORDERS = ("sorted", "shuffled", "as-is")
+SHUFFLE_SEED = 15
 
 
 def cache_dir() -> str:
@@ -98,6 +109,47 @@ def packing_for(n_target: int, base_n: int, arch: str, threads: int, log, progre
     return tiled(base, k)  # k = 1: the base packing, reordered
 
 
+def packing_from_file(path) -> dict:
+    """The packing {position (N,3) [m], radius (N,) [m], box (3,) [m]} of a LAMMPS data file
+    (``atom_style sphere``, rows by atom id; the densities must be the paper's) or of a
+    taichigran checkpoint (rows by particle id), positions relative to the container's floor."""
+    from .errors import InputError
+    from .io.lammps import file_kind, read_data
+
+    if file_kind(path) == "data":
+        d = read_data(path)
+        density = Config().particles.density
+        if not np.allclose(d["density"], density, rtol=1e-9, atol=0):
+            raise InputError(f"--from {path}: the bench runs the paper's spheres (density {density:g} kg/m^3); "
+                             f"the file's densities are {float(d['density'].min()):g}..{float(d['density'].max()):g}")
+        box = np.asarray(d["box"], dtype=float)
+        return {"position": d["position"] - box[:, 0], "radius": d["radius"], "box": box[:, 1] - box[:, 0]}
+    from .config import config_from_toml
+    from .io.checkpoint import load_checkpoint
+
+    ck = load_checkpoint(path)
+    cfg = config_from_toml(ck.config_toml, path)
+    x = np.array(ck.state["position"], dtype=float)
+    x[:, 2] -= float(ck.state.get("container_offset", 0.0))
+    return {"position": x, "radius": np.asarray(ck.state["radius"], dtype=float),
+            "box": np.asarray(cfg.box.size, dtype=float)}
+
+
+def ordered(packing: dict, order: str) -> dict:
+    """The packing with its rows in ``order`` (one of ORDERS: sorted by the engine's order,
+    shuffled with SHUFFLE_SEED, or as they are)."""
+    from .engine.ordering import engine_order
+
+    n = len(packing["radius"])
+    if order == "sorted":
+        rows = engine_order(packing["position"], packing["radius"])
+    elif order == "shuffled":
+        rows = np.random.default_rng(SHUFFLE_SEED).permutation(n)
+    else:
+        rows = np.arange(n)
+    return dict(packing, position=packing["position"][rows], radius=packing["radius"][rows])
+
+
 def field_bytes(sim) -> int:
     """Bytes of the Taichi fields that hold this simulation's particles and cell grid."""
     from .model.sizing import bytes_per_particle
@@ -106,8 +158,10 @@ def field_bytes(sim) -> int:
 
 
 def time_engine(packing: dict, xmu: float, steps: int, warmup: int, arch: str, threads: int,
-                keep_state: bool = True) -> dict:
-    """ms/step of our engine on the packing, shaken, after warm-up."""
+                keep_state: bool = True, reordering: bool = True, shaken: float = 0.0) -> dict:
+    """ms/step of our engine on the packing, shaken, after warm-up (reordering: the engine keeps
+    its rows in spatial order). With shaken > 0 [s], also ``after_shaking``: the ms/step of
+    ``steps`` more steps after that much more (untimed) shaking, and the reorders done."""
     from .engine.simulation import Simulation
 
     n = len(packing["radius"])
@@ -115,6 +169,7 @@ def time_engine(packing: dict, xmu: float, steps: int, warmup: int, arch: str, t
     cfg = bench_config(n, float(box[0]), float(box[2]), xmu, arch=arch, threads=threads)
     t0 = time.perf_counter()
     sim = Simulation(cfg)
+    sim.reordering = reordering
     sim.set_state(position=packing["position"], radius=packing["radius"])
     sim.start_shaking()
     sim.step(1)
@@ -124,6 +179,15 @@ def time_engine(packing: dict, xmu: float, steps: int, warmup: int, arch: str, t
     sim.step(steps)
     elapsed = time.perf_counter() - t1
     state = sim.get_state() if keep_state else None
+    after = {}
+    if shaken > 0:
+        ids = sim.particle_ids
+        sim.step(int(round(shaken / cfg.run.dt)))
+        t2 = time.perf_counter()
+        sim.step(steps)
+        late = time.perf_counter() - t2
+        after = {"after_shaking": {"shaken_s": shaken, "ms_per_step": 1e3 * late / steps,
+                                   "reordered": not np.array_equal(ids, sim.particle_ids)}}
     result = {
         "engine": "taichigran", "n": n, "xmu": xmu, "steps": steps, "steps_run": int(sim.shaking_steps), "seconds": elapsed,
         "ms_per_step": 1e3 * elapsed / steps, "compile_and_setup_s": t_compile,
@@ -131,7 +195,7 @@ def time_engine(packing: dict, xmu: float, steps: int, warmup: int, arch: str, t
         "simulated_s_per_hour": 3600.0 / (elapsed / steps) * cfg.run.dt, "dt": cfg.run.dt,
         "schedule": f"{sim.workers} workers" if sim.workers else "per-step kernels", "backend": sim.device["backend"],
         "bytes_per_particle": field_bytes(sim) / n, "rebuilds": sim.nlist.rebuilds, "skin": cfg.skin,
-        "contacts_per_particle": sim.coordination_number(), "state": state, "cfg": cfg,
+        "contacts_per_particle": sim.coordination_number(), "state": state, "cfg": cfg, **after,
     }
     sim.close()
     return result
@@ -182,17 +246,23 @@ def round_steps(steps: int, rounds: int) -> list[int]:
 
 
 def run_cases(packing: dict, xmus, steps: int, warmup: int, rounds: int, arch: str, threads: int,
-              lammps_threads: int = 0, lammps_skin: float | None = None) -> list[dict]:
+              lammps_threads: int = 0, lammps_skin: float | None = None, order: str = "sorted",
+              shaken: float = 0.0) -> list[dict]:
     """One result per friction coefficient in ``xmus``: our engine on ``packing`` for ``steps``
     timed steps in ``rounds`` rounds (:func:`combine_rounds`); with ``lammps_skin`` [particle
     diameters], each of our rounds is followed by a LAMMPS round on the same state, and the result
     holds ``lammps`` (its combined rounds), ``ratio`` (LAMMPS ms/step over ours) and
-    ``round_ratios``."""
+    ``round_ratios``. ``order``: one of ORDERS (:func:`ordered`; as-is turns the engine's
+    reordering off). ``shaken`` [s] > 0: the last round also times the speed after that much
+    shaking (its ``after_shaking``, kept in the row)."""
+    packing = ordered(packing, order)
     rows = []
     for xmu in xmus:
         ours_rounds, lammps_rounds = [], []
-        for k in round_steps(steps, rounds):
-            ours = time_engine(packing, xmu, k, warmup, arch, threads)
+        plan = round_steps(steps, rounds)
+        for r, k in enumerate(plan):
+            ours = time_engine(packing, xmu, k, warmup, arch, threads, reordering=order != "as-is",
+                               shaken=shaken if r == len(plan) - 1 else 0.0)
             ours_rounds.append(ours)
             if lammps_skin is not None:
                 lammps_rounds.append(time_lammps(ours, k, warmup, lammps_threads,

@@ -30,6 +30,13 @@ def add_arguments(p) -> None:
     p.add_argument("--lammps-skin", type=float, default=0.1,
                    help="LAMMPS' Verlet skin in particle diameters (default 0.1)")
     p.add_argument("--scaling", default="", help="comma-separated N for a scaling table, e.g. 2000,20000,80000,180000")
+    p.add_argument("--from", dest="source", default="",
+                   help="benchmark this packing: a LAMMPS data file (atom_style sphere) or a taichigran checkpoint")
+    p.add_argument("--order", choices=bench.ORDERS, default="sorted",
+                   help="the particles' order given to the engine: sorted (default), shuffled, "
+                        "as-is (the input's, with the engine's reordering off)")
+    p.add_argument("--shaken", type=float, default=0.0, metavar="S",
+                   help="also time the steps after S simulated seconds of shaking (default 0: not)")
     p.add_argument("--json", default="", help="also write the results to this JSON file")
 
 
@@ -55,6 +62,8 @@ def run(args) -> int:
         raise InputError("bench needs --n >= 2 and --steps >= 1")
     if not 1 <= args.rounds <= args.steps:
         raise InputError(f"--rounds must be between 1 and --steps ({args.steps}), got {args.rounds}")
+    if not args.shaken >= 0:
+        raise InputError(f"--shaken must be >= 0 (simulated seconds), got {args.shaken:g}")
     if not args.lammps_skin > 0:
         raise InputError(f"--lammps-skin must be > 0 (particle diameters), got {args.lammps_skin:g}")
     if args.vs_lammps:
@@ -65,11 +74,19 @@ def run(args) -> int:
     threads = args.threads or os.cpu_count()
     log = lambda msg: console.print(msg, style="dim")  # noqa: E731
     progress = Progress()  # the settling of a packing not yet cached takes minutes
-    packing = bench.packing_for(args.n, min(args.n, bench.PAPER_N), args.arch, args.threads, log, progress)
+    if args.source:
+        if not os.path.exists(args.source):
+            raise InputError(f"--from: file not found: {args.source}")
+        packing = bench.packing_from_file(args.source)
+    else:
+        packing = bench.packing_for(args.n, min(args.n, bench.PAPER_N), args.arch, args.threads, log, progress)
     rows = bench.run_cases(packing, xmus, args.steps, args.warmup, args.rounds, args.arch, args.threads,
-                           lammps_threads=threads, lammps_skin=args.lammps_skin if args.vs_lammps else None)
+                           lammps_threads=threads, lammps_skin=args.lammps_skin if args.vs_lammps else None,
+                           order=args.order, shaken=args.shaken)
 
-    table = Table(title=f"taichigran bench: {platform.node()} · {os.cpu_count()} cores · {threads} threads · arch {args.arch}")
+    source = args.source or "settled packing"
+    table = Table(title=f"taichigran bench: {platform.node()} · {os.cpu_count()} cores · {threads} threads · "
+                        f"arch {args.arch} · {source}, order {args.order}")
     for col in ("engine", "N", "xmu", "skin/d", "ms/step", "particle-steps/s", "sim s / wall h", "compile+setup s"):
         table.add_column(col, justify="right")
     if args.vs_lammps:
@@ -88,6 +105,12 @@ def run(args) -> int:
             table.add_row(lam["engine"], str(lam["n"]), f"{lam['xmu']:g}", f"{lam['skin'] / d:.2g}", f"{lam['ms_per_step']:.3f}",
                           f"{lam['particle_steps_per_s']:.3g}", f"{lam['simulated_s_per_hour']:.3g}", "", "")
     console.print(table)
+    for row in rows:
+        if "after_shaking" in row:
+            a = row["after_shaking"]
+            console.print(f"xmu = {row['xmu']:g}: {a['ms_per_step']:.3f} ms/step after {a['shaken_s']:g} s of shaking "
+                          f"(last round at its start: {row['round_ms_per_step'][-1]:.3f}; "
+                          f"{'reordered' if a['reordered'] else 'not reordered'} meanwhile)")
     if args.vs_lammps and args.rounds > 1:
         for row in rows:
             console.print(f"xmu = {row['xmu']:g}: speed-up per round " +

@@ -5,7 +5,14 @@ Keys: ``state/<field>`` (the :mod:`~taichigran.engine.state` arrays and ``state/
 ``neighbors/<array>`` (:meth:`NeighborList.to_numpy
 <taichigran.engine.neighbors.NeighborList.to_numpy>`), the clocks (step_count, shaking_steps,
 shaking, lid_height, forces_valid), the shaking and friction parameters (amplitude, frequency,
-phase, xmu, wall_xmu), n and the random generator's state (rng_state, its repr as bytes).
+phase, xmu, wall_xmu), n and the random generator's state (rng_state, its repr as bytes), and
+the engine's row order (:mod:`~taichigran.engine.ordering`): ``order/ids`` (the particle id of
+each row), ``order/reference_spread`` and ``order/reorders``.
+
+All per-particle arrays are in particle id order, and ``neighbors/partner`` holds ids; a pair's
+shear history is in the slot of its owner, the particle of the lower row (``order/ids``), so a
+restore puts the rows back in the same order and continues bitwise. A checkpoint without
+``order/ids`` (written before the engine kept an order) is taken as in row order and reordered.
 """
 
 import ast
@@ -17,9 +24,17 @@ from ..errors import InputError
 
 def get_checkpoint(sim) -> dict:
     """The checkpoint dict of ``sim``."""
-    ck = {f"state/{k}": v for k, v in sim.state.to_numpy().items()}
-    ck["state/wall_shear"] = sim.state.wall_shear.to_numpy()
-    ck.update({f"neighbors/{k}": v for k, v in sim.nlist.to_numpy().items()})
+    order = sim._order
+    ck = {f"state/{k}": order.to_ids(v) for k, v in sim.state.to_numpy().items()}
+    ck["state/wall_shear"] = order.to_ids(sim.state.wall_shear.to_numpy())
+    neighbors = sim.nlist.to_numpy()
+    neighbors["partner"] = order.ids[neighbors["partner"]].astype(np.int32)
+    for k in ("partner", "shear", "count", "x_ref"):
+        neighbors[k] = order.to_ids(neighbors[k])
+    ck.update({f"neighbors/{k}": v for k, v in neighbors.items()})
+    ck["order/ids"] = order.ids.copy()
+    ck["order/reference_spread"] = order.reference_spread
+    ck["order/reorders"] = order.reorders
     ck.update(
         step_count=sim.step_count, shaking_steps=sim.shaking_steps, shaking=int(sim.shaking),
         lid_height=sim.lid_height, forces_valid=int(sim._forces_valid),
@@ -36,12 +51,19 @@ def set_checkpoint(sim, ck: dict) -> None:
     n = sim.n
     if int(ck["n"]) != n:
         raise InputError(f"checkpoint holds {int(ck['n'])} particles, the config {n}")
+    order = sim._order
+    in_order = "order/ids" in ck
+    order.set_ids(ck["order/ids"] if in_order else np.arange(n), float(ck.get("order/reference_spread", -1.0)))
+    order.reorders = int(ck.get("order/reorders", 0))
     neighbors = {k.split("/", 1)[1]: v for k, v in ck.items() if k.startswith("neighbors/")}
+    for k in ("partner", "shear", "count", "x_ref"):
+        neighbors[k] = order.to_rows(np.asarray(neighbors[k]))
+    neighbors["partner"] = order.rows[neighbors["partner"]].astype(np.int32)
+    state = {k.split("/", 1)[1]: order.to_rows(np.asarray(v)) for k, v in ck.items() if k.startswith("state/")}
     if neighbors["partner"].shape != (n, sim.nlist.capacity):
-        neighbors = sim.nlist.repack_rows(neighbors, ck["state/position"], ck["state/radius"])
-    sim.state.load({k.split("/", 1)[1]: v for k, v in ck.items()
-                    if k.startswith("state/") and k != "state/wall_shear"})
-    sim.state.wall_shear.from_numpy(np.ascontiguousarray(ck["state/wall_shear"]))
+        neighbors = sim.nlist.repack_rows(neighbors, state["position"], state["radius"])
+    sim.state.wall_shear.from_numpy(np.ascontiguousarray(state.pop("wall_shear")))
+    sim.state.load(state)
     sim.state.wall_sheared.fill(-1)  # any wall may hold a history until the next force evaluation
     sim.nlist.load(neighbors)
     sim._restore_clocks(step_count=int(ck["step_count"]), shaking_steps=int(ck["shaking_steps"]),
@@ -50,3 +72,5 @@ def set_checkpoint(sim, ck: dict) -> None:
     sim.set_shaking(float(ck["amplitude"]), float(ck["frequency"]), float(ck["phase"]))
     sim.set_friction(float(ck["xmu"]), float(ck["wall_xmu"]))
     sim._rng.bit_generator.state = ast.literal_eval(bytes(np.asarray(ck["rng_state"], dtype=np.uint8)).decode())
+    if not in_order and sim._keeps_order():
+        sim._reorder()

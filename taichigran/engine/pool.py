@@ -13,6 +13,7 @@ from .cpu_schedule import WorkerSchedule
 from .diagnostics import Diagnostics
 from .gpu_schedule import PerStepSchedule
 from .neighbors import NeighborList
+from .ordering import Locality
 from .state import ParticleState
 from .step import StepOperations
 
@@ -27,7 +28,8 @@ class Engine:
     (None: a :class:`~taichigran.engine.container.SinusoidalShaking`, set by the Simulation).
 
     state, nlist, motion; ops (the step operations and their fields); worker_schedule (the CPU
-    schedule); per_step_schedule (the per-step kernels); diagnostics.
+    schedule); per_step_schedule (the per-step kernels); diagnostics; locality (the order's
+    decay measure).
     """
 
     def __init__(self, n, box, grid, motion):
@@ -40,6 +42,7 @@ class Engine:
         self.worker_schedule = WorkerSchedule(self.ops)
         self.per_step_schedule = PerStepSchedule(self.ops)
         self.diagnostics = Diagnostics(self.ops)
+        self.locality = Locality(self.state, self.nlist)
         self.key = None
 
     def reset(self) -> None:

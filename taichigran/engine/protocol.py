@@ -24,12 +24,12 @@ from ..model import insertion
 def insert_particles(sim) -> None:
     """Step 1: random non-overlapping positions in the insertion region (the box up to the lid
     height), at rest, numbered in (z, y, x) cell order (neighbours near each other in memory)."""
-    radii = sim.state.radius.to_numpy()
+    s = sim.get_state()
+    radii, mass = s["radius"], s["mass"]
     lo = (0.0, 0.0, 0.0)
     hi = (sim.box[0], sim.box[1], sim.lid_height)
     pos = insertion.random_positions(radii, lo, hi, sim._rng)
     order = insertion.spatial_order(pos, 2 * radii.max())
-    mass = sim.state.mass.to_numpy()
     sim.set_state(position=pos[order], velocity=np.zeros((sim.n, 3)), angular_velocity=np.zeros((sim.n, 3)),
                   radius=radii[order], mass=mass[order])
 

@@ -13,10 +13,14 @@ number of workers, and identical results:
   two kernel launches per step.
 
 The preparation (insert, settle, start shaking) is :mod:`~taichigran.engine.protocol`; the
-fields and kernels live in a pooled :class:`~taichigran.engine.pool.Engine`.
+fields and kernels live in a pooled :class:`~taichigran.engine.pool.Engine`. The rows of the
+fields are kept in spatial order (:mod:`~taichigran.engine.ordering`); everything the user reads
+or writes through this class (``get_state``, ``set_state``, checkpoints, the error messages) is
+in particle id order.
 
 User code hooks in at ``force_hooks``: callables ``hook(sim)`` (typically launching a Taichi
-kernel on ``sim.state``) run after every force evaluation (each step, and the setup evaluation
+kernel on ``sim.state``, whose row k holds particle ``sim.particle_ids[k]``) run after every
+force evaluation (each step, and the setup evaluation
 at the start of a run), before the next kick, e.g. to add a per-particle force; the container
 motion is a :class:`~taichigran.engine.container.ContainerMotion` (``motion=``).
 """
@@ -37,6 +41,7 @@ from .container import ContainerMotion
 from .contacts import ContactLaw
 from .cpu_schedule import MAX_WORKERS, PARTICLES_PER_WORKER
 from .forces import ForceParameters
+from .ordering import ParticleOrder, ReorderPolicy, engine_order, permute
 from .runtime import init_taichi
 
 
@@ -50,11 +55,15 @@ class Simulation:
 
     Attributes: ``cfg``; ``n`` particles; ``dt`` [s]; ``box`` (3,) [m]; ``lid_height`` [m] (the
     insertion height until shaking starts, then box.size[2]); ``state`` (the
-    :class:`~taichigran.engine.state.ParticleState` fields, for force hooks); ``nlist`` (the
+    :class:`~taichigran.engine.state.ParticleState` fields, for force hooks, in the engine's row
+    order: see ``particle_ids``); ``nlist`` (the
     :class:`~taichigran.engine.neighbors.NeighborList`, read-only use); ``motion``;
     ``force_hooks``; ``workers`` (CPU threads of the one-launch schedule, 0: per-step kernels;
     may be changed between steps); ``step_count``, ``shaking_steps`` (steps since creation, on
-    the shaking clock); ``shaking`` (the clock runs); ``device`` (the Taichi settings).
+    the shaking clock); ``shaking`` (the clock runs); ``device`` (the Taichi settings);
+    ``reordering`` (True: keep the rows in spatial order, :mod:`~taichigran.engine.ordering`,
+    when ``reorder_policy`` applies; False: leave them in the order they are, e.g. as a state
+    was set, for comparison); ``reorder_policy`` (an :class:`~taichigran.engine.ordering.ReorderPolicy`).
     """
 
     def __init__(self, cfg: Config, motion: ContainerMotion | None = None):
@@ -103,6 +112,9 @@ class Simulation:
         self.shaking_steps = 0
         self.shaking = False
         self.force_hooks: list = []
+        self.reordering = True
+        self.reorder_policy = ReorderPolicy()
+        self._order = ParticleOrder(self.n)
         self._forces_valid = False  # False: the next step starts with a setup force evaluation
 
     # ------------------------------------------------------------------ parameters
@@ -168,10 +180,17 @@ class Simulation:
 
     # ------------------------------------------------------------------ stepping
     def step(self, n: int = 1) -> None:
-        """Advance n velocity-Verlet steps."""
+        """Advance n velocity-Verlet steps (split at the step counts where the order is checked)."""
         n = int(n)
-        if n <= 0:
-            return
+        every = self.reorder_policy.check_steps
+        while n > 0:
+            k = min(n, every - self.step_count % every) if self._keeps_order() else n
+            self._advance(k)
+            n -= k
+            if self._keeps_order() and self.step_count % every == 0:
+                self._check_order()
+
+    def _advance(self, n: int) -> None:
         e = self._engine
         self._ops.shaking_steps[None] = self.shaking_steps
         pt, wt = self._pair_tangential, self._wall_tangential
@@ -194,6 +213,35 @@ class Simulation:
             self.shaking_steps += n
         self._check()
 
+    def _keeps_order(self) -> bool:
+        return self.reordering and self.reorder_policy.applies(self.n)
+
+    def _check_order(self) -> None:
+        """Reorder when the touching pairs' index spread grew by reorder_policy.decay since the
+        first check after the last reorder (:mod:`~taichigran.engine.ordering`)."""
+        spread = self._engine.locality.touching_spread()
+        if self._order.reference_spread <= 0:
+            self._order.reference_spread = spread
+        elif spread > self.reorder_policy.decay * self._order.reference_spread:
+            self._reorder()
+
+    def _reorder(self) -> None:
+        """Put the rows in the engine's order, moving every per-particle field and contact history."""
+        order = engine_order(self.state.position.to_numpy(), self.state.radius.to_numpy())
+        permute(self.state, self.nlist, order)
+        self._order.moved(order)
+
+    @property
+    def reorders(self) -> int:
+        """Reorders of the rows with their contact histories so far (while stepping, or loading a
+        checkpoint written before the order existed; those of set_state not counted)."""
+        return self._order.reorders
+
+    @property
+    def particle_ids(self) -> np.ndarray:
+        """(N,) int64: the id of the particle in each row of ``state`` (a copy)."""
+        return self._order.ids.copy()
+
     def _check(self) -> None:
         if self.nlist.overflowed:
             raise SimulationError(
@@ -204,7 +252,7 @@ class Simulation:
         if i >= 0:
             x = self.state.position[i]
             raise SimulationError(
-                f"particle {i} left the container or became NaN at step {self.step_count} "
+                f"particle {int(self._order.ids[i])} left the container or became NaN at step {self.step_count} "
                 f"(position {x[0]:.4g}, {x[1]:.4g}, {x[2]:.4g} m): the time step is too large or the input is unphysical"
             )
 
@@ -213,9 +261,10 @@ class Simulation:
                   orientation=None, mass=None) -> None:
         """Replace any of the per-particle arrays (numpy, (N,3) / (N,) / (N,4), SI units).
 
-        Contact histories are cleared and the forces are recomputed (without advancing the
-        history, as LAMMPS' setup does) before the next step. Changing the radius keeps the
-        density (mass = rho 4/3 pi r^3) unless mass is given.
+        Rows are particle ids. Contact histories are cleared and the forces are recomputed
+        (without advancing the history, as LAMMPS' setup does) before the next step. Changing
+        the radius keeps the density (mass = rho 4/3 pi r^3) unless mass is given. The engine
+        then puts its rows in spatial order (unless ``reordering`` is off).
         """
         given = {}
         for name, arr, shape in (("position", position, (self.n, 3)), ("velocity", velocity, (self.n, 3)),
@@ -238,15 +287,14 @@ class Simulation:
             if np.any(given["mass"] <= 0):
                 raise InputError("set_state: masses must be positive")
             stability.check_time_step(self.cfg, m_min=float(given["mass"].min()))
-        for name in ("radius", "mass"):
-            if name in given:
-                getattr(self.state, name).from_numpy(given[name])
         if "orientation" in given:
             q = given["orientation"]
-            self.state.orientation.from_numpy(q / np.linalg.norm(q, axis=1, keepdims=True))
-        for name in ("position", "velocity", "angular_velocity"):
-            value = given[name] if name in given else getattr(self.state, name).to_numpy()
-            getattr(self.state, name).from_numpy(np.ascontiguousarray(value, dtype=np.float64))
+            given["orientation"] = q / np.linalg.norm(q, axis=1, keepdims=True)
+        arrays = {k: self._order.to_ids(v) for k, v in self.state.to_numpy().items()}
+        arrays.update(given)
+        if self._keeps_order():
+            self._order.set_ids(engine_order(arrays["position"], arrays["radius"]))
+        self.state.load({k: self._order.to_rows(v) for k, v in arrays.items()})
         self.state.wall_shear.fill(0.0)
         self.state.wall_sheared.fill(0)
         self.nlist.clear_history()
@@ -278,7 +326,7 @@ class Simulation:
     def get_state(self) -> dict:
         """Numpy copies of the state in id order (see :mod:`taichigran.engine.state`), plus
         time, shaking_time [s], step, container_offset [m], container_velocity [m/s]."""
-        s = self.state.to_numpy()
+        s = {k: self._order.to_ids(v) for k, v in self.state.to_numpy().items()}
         s.update(
             time=self.time, shaking_time=self.shaking_time, step=self.step_count,
             container_offset=self.container_offset(), container_velocity=self.container_velocity(),

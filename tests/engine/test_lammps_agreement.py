@@ -20,12 +20,12 @@ pytest.importorskip("taichi")
 from taichigran import Simulation  # noqa: E402
 from taichigran.io import lammps as lmp_io  # noqa: E402
 
+from support.agreement import assert_round_off as _assert_round_off  # noqa: E402
+from support.agreement import state_errors as _errors  # noqa: E402
 from support.dem_numpy import ReferenceDEM  # noqa: E402
 from support.small_box import small_box  # noqa: E402
 
 NSTEPS = 400
-POSITION_RTOL = 1e-12  # of the box edge
-VELOCITY_RTOL = 1e-10  # of the largest |v| component, likewise for omega
 
 
 def _engine(cfg, state, chunks=(NSTEPS,), parallel=False) -> tuple[dict, Simulation]:
@@ -38,22 +38,6 @@ def _engine(cfg, state, chunks=(NSTEPS,), parallel=False) -> tuple[dict, Simulat
     for n in chunks:
         sim.step(n)
     return sim.get_state(), sim
-
-
-def _errors(a: dict, b: dict, box: float) -> dict:
-    scale = {k: np.abs(b[k]).max() for k in ("velocity", "angular_velocity")}
-    return {
-        "position": float(np.abs(a["position"] - b["position"]).max() / box),
-        "velocity": float(np.abs(a["velocity"] - b["velocity"]).max() / scale["velocity"]),
-        "angular_velocity": float(np.abs(a["angular_velocity"] - b["angular_velocity"]).max()
-                                  / scale["angular_velocity"]),
-    }
-
-
-def _assert_round_off(err: dict):
-    assert err["position"] < POSITION_RTOL, err
-    assert err["velocity"] < VELOCITY_RTOL, err
-    assert err["angular_velocity"] < VELOCITY_RTOL, err
 
 
 def _reference(cfg, state, nsteps=NSTEPS) -> dict:

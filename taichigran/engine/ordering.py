@@ -1,0 +1,169 @@
+"""The engine's internal particle order: rows of the fields are kept in spatial order.
+
+The CPU workers own contiguous index ranges and every contact reads its partner's row, so the
+step is fastest when particles near each other in space are near each other in index: then a
+worker's slice is a compact slab of the bed and a particle's partners sit in nearby cache lines.
+The engine therefore keeps its rows in (z, y, x) cell order (:func:`engine_order`), whatever
+order the user's particles come in, and tracks which particle (its *id*, the row of
+``Simulation.get_state()``) sits in which row: :class:`ParticleOrder` (``ids[row]`` is the id
+of the particle in that row, ``rows[id]`` its row).
+
+When (a :class:`ReorderPolicy`). A state set with ``set_state`` (or a checkpoint written before
+the order existed) is put in order at once. While the simulation runs, particles move and the
+order decays; it is checked only at multiples of ``check_steps`` on the step counter
+(``Simulation.step`` splits its calls there, in Python), by the mean index distance of the
+touching pairs (:meth:`Locality.touching_spread`, an integer sum: exact for any thread count).
+The first check after a reorder records that spread as the reference; a later check that finds
+it grown by more than the factor ``decay`` reorders. The schedule thus depends only on the state
+and the step count: not on threads, on the split of step calls, on the skin or on the wall
+clock, and the checkpoint stores the order and the reference. Below ``min_particles`` the
+engine keeps the rows as they are (its particle data fit in the caches: the order does not
+pay, see docs/performance.md).
+
+What moves. A reorder (:func:`permute`) moves every per-particle field of
+:class:`~taichigran.engine.state.ParticleState` (kinematics, forces, kick factors, orientation
+and rotation integrals, wall histories and their masks) and the Verlet list: rows move with
+their particle, partner indices are renamed, and a pair whose owner (the lower index) changes
+hands its shear history to the new owner's slot with the sign flipped (the history of the pair
+seen from the other sphere is -s). The list is then rebuilt before the next force evaluation.
+The next step computes the same physics; its sums run in another order, so results differ at
+round-off (never more: a test compares runs with and without reordering).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+import taichi as ti
+
+from ..model.insertion import spatial_order
+from .state import SCALAR_FIELDS, VECTOR_FIELDS
+
+ORDER_CELL_DIAMETERS = 1.0  # edge of the ordering cells, in largest particle diameters
+
+PARTICLE_FIELDS = VECTOR_FIELDS + SCALAR_FIELDS + ("orientation", "kick", "wall_shear", "wall_sheared")
+
+
+@dataclass(frozen=True)
+class ReorderPolicy:
+    """When the engine reorders (module docstring): ``check_steps``, the step counts (multiples of
+    it) at which the order is checked; ``decay``, the growth of the touching pairs' mean index
+    distance that triggers a reorder; ``min_particles``, the smallest system that is reordered."""
+
+    check_steps: int = 1000
+    decay: float = 1.5
+    min_particles: int = 4096
+
+    def applies(self, n: int) -> bool:
+        return n >= self.min_particles
+
+
+def engine_order(position: np.ndarray, radius: np.ndarray) -> np.ndarray:
+    """The rows in the engine's order: indices into position (N,3) [m] / radius (N,) [m] sorted
+    by (z, y, x) cell of edge ORDER_CELL_DIAMETERS largest diameters, ties in index order."""
+    return spatial_order(position, ORDER_CELL_DIAMETERS * 2.0 * float(np.max(radius)))
+
+
+class ParticleOrder:
+    """Which particle sits in which row: ``ids`` (N,) int64, the id of the particle in each row;
+    ``rows`` (N,), its inverse (the row of each id); ``reference_spread``: the touching pairs'
+    mean index distance at the first check after the last reorder (-1: not measured yet);
+    ``reorders``: the reorders of a running simulation so far."""
+
+    def __init__(self, n: int):
+        self.set_ids(np.arange(n, dtype=np.int64))
+        self.reorders = 0  # reorders while running (not counting those of set_state)
+
+    def set_ids(self, ids, reference_spread: float = -1.0) -> None:
+        self.ids = np.asarray(ids, dtype=np.int64).copy()
+        self.rows = np.empty_like(self.ids)
+        self.rows[self.ids] = np.arange(len(self.ids))
+        self.reference_spread = float(reference_spread)
+
+    def to_ids(self, rows_array: np.ndarray) -> np.ndarray:
+        """An array in row order (first axis), put in id order."""
+        return rows_array[self.rows]
+
+    def to_rows(self, id_array: np.ndarray) -> np.ndarray:
+        """An array in id order (first axis), put in row order."""
+        return id_array[self.ids]
+
+    def moved(self, order: np.ndarray) -> None:
+        """The rows were permuted: new row k holds what row order[k] held."""
+        self.set_ids(self.ids[order])
+        self.reorders += 1
+
+
+def permute(state, nlist, order: np.ndarray) -> None:
+    """Move the particles of ``state`` (a ParticleState) and ``nlist`` (a NeighborList) so that
+    new row k holds the particle of old row order[k] (module docstring); requests a rebuild."""
+    order = np.asarray(order, dtype=np.int64)
+    for name in PARTICLE_FIELDS:
+        f = getattr(state, name)
+        f.from_numpy(np.ascontiguousarray(f.to_numpy()[order]))
+    nlist.load(permuted_neighbors(nlist.to_numpy(), nlist.mirror.to_numpy(), order))
+
+
+def permuted_neighbors(arrays: dict, mirror: np.ndarray, order: np.ndarray) -> dict:
+    """The :meth:`NeighborList.to_numpy <taichigran.engine.neighbors.NeighborList.to_numpy>`
+    arrays (with the ``mirror`` slots (N, capacity)) of the rows permuted by ``order`` (new row
+    k = old row order[k]): partners renamed, each owned slot holding its pair's history as seen
+    by the new owner (flipped where the owner changed), the partner slots zero (they hold pushed
+    forces, written before they are read). Rows come out unsorted; ``NeighborList.load`` sorts."""
+    n, capacity = arrays["partner"].shape
+    new_row = np.empty(n, dtype=np.int64)
+    new_row[order] = np.arange(n)
+    partner = arrays["partner"].astype(np.int64)
+    count = arrays["count"].astype(np.int64)
+    shear = arrays["shear"]
+    listed = np.arange(capacity)[None, :] < count[:, None]
+    j = np.where(listed, partner, 0)
+    i = np.arange(n)[:, None]
+    owned_before = listed & (j > i)
+    owned_after = listed & (new_row[j] > new_row[i])
+    flipped = -shear[j, np.where(listed, mirror, 0)]  # the partner's owned slot of the pair
+    history = np.where(owned_after[..., None], np.where(owned_before[..., None], shear, flipped), 0.0)
+    return {
+        "partner": np.where(listed, new_row[j], 0)[order].astype(np.int32),
+        "shear": history[order],
+        "count": count[order].astype(np.int32),
+        "x_ref": arrays["x_ref"][order],
+        "flags": arrays["flags"],
+    }
+
+
+@ti.data_oriented
+class Locality:
+    """How far apart in index the touching pairs of ``nlist`` (a NeighborList) over ``state``
+    sit: the measure of the order's decay."""
+
+    def __init__(self, state, nlist):
+        self.state = state
+        self.nlist = nlist
+        self.n = nlist.n
+        self.sums = ti.field(ti.i64, shape=2)  # sum of (j - i) over touching pairs i < j, their number
+
+    def touching_spread(self) -> float:
+        """Mean j - i over the touching pairs i < j (r < r_i + r_j) of the list (0 without any);
+        the list must be valid for the current positions (as it is between step calls)."""
+        self._sum()
+        pairs = int(self.sums[1])
+        return int(self.sums[0]) / pairs if pairs else 0.0
+
+    @ti.kernel
+    def _sum(self):
+        self.sums[0] = 0
+        self.sums[1] = 0
+        for i in range(self.n):
+            spread = ti.cast(0, ti.i64)
+            pairs = ti.cast(0, ti.i64)
+            for k in range(self.nlist.first_owned[i], self.nlist.count[i]):
+                j = self.nlist.partner[i, k]
+                d = self.state.position[i] - self.state.position[j]
+                rs = self.state.radius[i] + self.state.radius[j]
+                if d.dot(d) < rs * rs:
+                    spread += j - i
+                    pairs += 1
+            ti.atomic_add(self.sums[0], spread)
+            ti.atomic_add(self.sums[1], pairs)
