@@ -26,7 +26,8 @@ def _tree(path) -> dict:
 
 
 def lammps_shuffled_run(folder, monkeypatch, policy) -> dict:
-    """Run 60 spheres for 2,000 steps of 1 us from a data file (ids in random spatial order)
+    """Run 60 spheres for 2,000 steps of 1 us from a data file (ids in random spatial order, moving
+    at ~0.2 m/s: they collide)
     with the engine's reorder policy ``policy``; returns ``trajectory`` (every dataset of
     trajectory.h5 by path), ``input_position`` (N,3) [m] (the file's, by id) and ``reorders``."""
     from taichigran.engine import simulation as simulation_module
@@ -39,7 +40,7 @@ def lammps_shuffled_run(folder, monkeypatch, policy) -> dict:
     side = np.arange(4) * 2e-4 + 1e-4
     grid = np.stack(np.meshgrid(side, side, side, indexing="ij"), axis=-1).reshape(-1, 3)
     position = grid[rng.permutation(len(grid))[:n]] + rng.uniform(-1e-5, 1e-5, (n, 3))  # ids random in space
-    state = dict(position=position, velocity=rng.normal(0, 1e-2, (n, 3)), angular_velocity=rng.normal(0, 100.0, (n, 3)),
+    state = dict(position=position, velocity=rng.normal(0, 0.2, (n, 3)), angular_velocity=rng.normal(0, 1000.0, (n, 3)),
                  radius=radius, mass=1600.0 * 4.0 / 3.0 * math.pi * radius**3)
     cfg = Config().replace({
         "particles.count": n, "box.size": [L, L, L], "run.dt": 1e-6, "run.threads": 1, "shaking.duration": 2e-3,
