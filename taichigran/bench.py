@@ -179,6 +179,7 @@ def time_engine(packing: dict, xmu: float, steps: int, warmup: int, arch: str, t
     sim.step(steps)
     elapsed = time.perf_counter() - t1
     state = sim.get_state() if keep_state else None
+    steps_run = int(sim.shaking_steps)
     after = {}
     if shaken > 0:
         ids = sim.particle_ids
@@ -186,10 +187,10 @@ def time_engine(packing: dict, xmu: float, steps: int, warmup: int, arch: str, t
         t2 = time.perf_counter()
         sim.step(steps)
         late = time.perf_counter() - t2
-        after = {"after_shaking": {"shaken_s": shaken, "ms_per_step": 1e3 * late / steps,
+        after = {"after_shaking": {"shaken_s": shaken, "ms_per_step": 1e3 * late / steps, "steps_run": int(sim.shaking_steps),
                                    "reordered": not np.array_equal(ids, sim.particle_ids)}}
     result = {
-        "engine": "taichigran", "n": n, "xmu": xmu, "steps": steps, "steps_run": int(sim.shaking_steps), "seconds": elapsed,
+        "engine": "taichigran", "n": n, "xmu": xmu, "steps": steps, "steps_run": steps_run, "seconds": elapsed,
         "ms_per_step": 1e3 * elapsed / steps, "compile_and_setup_s": t_compile,
         "particle_steps_per_s": n * steps / elapsed,
         "simulated_s_per_hour": 3600.0 / (elapsed / steps) * cfg.run.dt, "dt": cfg.run.dt,

@@ -60,9 +60,39 @@ def test_bench_against_lammps_runs_the_same_steps(tmp_path):
     assert "speed-up per round" in stdout and "LAMMPS" in stdout
 
 
+def test_bench_from_a_lammps_data_file_in_each_order_and_after_shaking(tmp_path):
+    """--from a data file (60 spheres): its N, each --order, and --shaken's row after shaking."""
+    import math
+
+    import numpy as np
+
+    from taichigran.config import Config
+
+    rng = np.random.default_rng(4)
+    side = 8e-4
+    grid = (np.stack(np.meshgrid(*[np.arange(4) * 2e-4 + 1e-4] * 3, indexing="ij"), axis=-1)).reshape(-1, 3)
+    radius = np.full(60, 7e-5)
+    state = dict(position=grid[rng.permutation(64)[:60]], velocity=np.zeros((60, 3)), angular_velocity=np.zeros((60, 3)),
+                 radius=radius, mass=1600.0 * 4.0 / 3.0 * math.pi * radius**3)
+    cfg = Config().replace({"particles.count": 60, "box.size": [side] * 3})
+    lmp_io.write_data(tmp_path / "bed.data", state, cfg, box=[[0.0, side]] * 3)
+    for order in ("shuffled", "as-is"):
+        result, stdout = run_bench(tmp_path, "--from", str(tmp_path / "bed.data"), "--order", order, "--xmu", "0",
+                                   "--rounds", "1", "--shaken", "2e-6")
+        case = result["cases"][0]
+        assert case["n"] == 60 and case["steps"] == STEPS
+        after = case["after_shaking"]
+        assert after["shaken_s"] == 2e-6 and after["ms_per_step"] > 0
+        assert case["steps_run"] == WARMUP + STEPS  # the steps timed at the start of shaking
+        assert after["steps_run"] == WARMUP + STEPS + 20 + STEPS  # then shaken (20 dt) and timed again
+        assert f"order {order}" in stdout and "after 2e-06 s of shaking" in stdout
+
+
 @pytest.mark.parametrize("option, value, message", [("--xmu", "zero", "--xmu"), ("--rounds", "0", "--rounds"),
                                                     ("--lammps-skin", "0", "--lammps-skin"),
-                                                    ("--scaling", "1", "--n >= 2")])
+                                                    ("--scaling", "1", "--n >= 2"),
+                                                    ("--from", "no-such-bed.data", "--from"),
+                                                    ("--shaken", "-1", "--shaken")])
 def test_bench_rejects_bad_options(tmp_path, option, value, message):
     proc = subprocess.run([sys.executable, "-m", "taichigran", "bench", option, value],
                           capture_output=True, text=True, timeout=120)
