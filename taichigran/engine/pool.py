@@ -15,6 +15,7 @@ from .diagnostics import Diagnostics
 from .extra_forces import ExtraForceTerms
 from .gpu_schedule import PerStepSchedule
 from .neighbors import NeighborList
+from .ordering import Locality
 from .state import ParticleState
 from .step import StepOperations
 
@@ -31,7 +32,7 @@ class Engine:
 
     state, nlist, motion; extra (the compiled extra force terms); ops (the step operations and
     their fields); worker_schedule (the CPU schedule); per_step_schedule (the per-step kernels);
-    diagnostics.
+    diagnostics; locality (the order's decay measure).
     """
 
     def __init__(self, n, box, grid, motion, extra_forces=()):
@@ -45,6 +46,7 @@ class Engine:
         self.worker_schedule = WorkerSchedule(self.ops)
         self.per_step_schedule = PerStepSchedule(self.ops)
         self.diagnostics = Diagnostics(self.ops)
+        self.locality = Locality(self.state, self.nlist)
         self.key = None
 
     def reset(self) -> None:
