@@ -24,7 +24,8 @@ except ModuleNotFoundError:  # Python 3.10
     import tomli as tomllib
 
 from .errors import InputError
-from .model.shaking import gamma as peak_acceleration
+from .model.shaking import KIND_KEYS, REQUIRED_KEYS
+from .model.shaking import law as shaking_law
 
 #: default Verlet skin [particle diameters] (neighbor.skin = 0); measured fastest for the paper's beds
 DEFAULT_SKIN = 0.03
@@ -78,22 +79,96 @@ class Wall:
     xmu: float = 0.0
 
 
+class Vectors(list):
+    """Type marker of a config list whose entries are numbers or 3-vectors (``gravity.values``)."""
+
+
+#: the gravity schedules of ``[gravity] schedule``
+GRAVITY_SCHEDULES = ("constant", "piecewise", "function")
+#: schedule -> the ``[gravity]`` keys it reads (besides ``schedule``)
+GRAVITY_KEYS = {"constant": ("g",), "piecewise": ("times", "values", "interpolation"), "function": ("g", "function")}
+
+
 @dataclass
 class Gravity:
-    """g: gravitational acceleration [m/s^2] along -z."""
+    """The gravitational acceleration g(t), a vector [m/s^2] on the shaking clock (g(0) before
+    shaking starts), by ``schedule``:
+
+    - ``constant`` (default): g [m/s^2] along -z;
+    - ``piecewise``: ``times`` [s] (increasing) and ``values`` [m/s^2] (numbers: g along -z, or
+      3-vectors: the acceleration, e.g. [0, 0, -9.81]); ``interpolation = "step"`` (default:
+      g = values[k] from times[k] until times[k + 1]) or ``"linear"`` (linear between the
+      points); values[0] before times[0], the last value after the last time;
+    - ``function``: ``function = "module:name"``, a ``@ti.func`` g(t) -> vec3 [m/s^2]; g [m/s^2]
+      is then the reference magnitude of the settle criterion and of Gamma.
+    """
 
     g: float = 9.81
+    schedule: str = "constant"
+    times: list | None = None
+    values: Vectors | None = None
+    interpolation: str | None = None
+    function: str | None = None
+
+    def describe(self) -> str:
+        """One line naming the schedule."""
+        if self.schedule == "piecewise":
+            points = ", ".join(f"{t:g} s: {v}" for t, v in zip(self.times, self.values))
+            return f"piecewise ({self.interpolation or 'step'}) {points} [m/s^2]"
+        if self.schedule == "function":
+            return f"function {self.function} (reference g = {self.g:g} m/s^2)"
+        return f"g = {self.g:g} m/s^2 along -z"
+
+    @property
+    def reference(self) -> float:
+        """|g| [m/s^2] at t = 0 (g for a function): the scale of the settle criterion and of Gamma."""
+        if self.schedule == "piecewise":
+            v = self.values[0]
+            return math.sqrt(sum(c * c for c in v)) if isinstance(v, list) else abs(v)
+        return abs(self.g)
 
 
 @dataclass
 class Shaking:
-    """Container offset w(t) = amplitude sin(2 pi frequency t + phase), amplitude [m],
-    frequency [Hz], phase [rad]; duration [s] of shaking in a run."""
+    """The container motion w(t) [m] on the shaking clock (MODEL.md section 3), by ``kind``
+    (the formulas: :mod:`taichigran.model.shaking`):
+
+    - ``sine`` (default): amplitude sin(2 pi frequency t + phase), along z;
+    - ``two-frequency``: plus amplitude2 sin(2 pi frequency2 t + phase2);
+    - ``taps``: a half-sine of height amplitude and duration tap_duration every tap_period;
+    - ``ramp``: the sinusoid with its amplitude ramped linearly from amplitude to amplitude_end
+      over ramp_time, then constant;
+    - ``horizontal``: the sinusoid along x;
+    - ``"module:Class"``: a user :class:`~taichigran.engine.container.ContainerMotion`, built with
+      the other keys of the table as keyword arguments (``parameters``) and given amplitude,
+      frequency and phase through its ``set``.
+
+    amplitude, amplitude2, amplitude_end [m]; frequency, frequency2 [Hz]; phase, phase2 [rad];
+    tap_duration, tap_period, ramp_time, duration [s] (of shaking in a run). A built-in kind reads
+    only its keys (:data:`taichigran.model.shaking.KIND_KEYS`); the others are an error.
+    """
 
     amplitude: float = 3e-5
     frequency: float = 100.0
     phase: float = 0.0
     duration: float = 1.0
+    kind: str = "sine"
+    amplitude2: float | None = None
+    frequency2: float | None = None
+    phase2: float | None = None
+    tap_duration: float | None = None
+    tap_period: float | None = None
+    amplitude_end: float | None = None
+    ramp_time: float | None = None
+    parameters: dict = field(default_factory=dict)
+
+    @property
+    def is_user_class(self) -> bool:
+        return ":" in self.kind
+
+    def law(self):
+        """The Python law (:mod:`taichigran.model.shaking`) of a built-in kind, None for a user class."""
+        return None if self.is_user_class else shaking_law(self.kind, dataclasses.asdict(self))
 
 
 @dataclass
@@ -178,7 +253,9 @@ ARCHS = ("cpu", "gpu", "cuda", "vulkan", "metal", "opengl")
 
 @dataclass
 class Config:
-    """A fully resolved run description: one attribute per section."""
+    """A fully resolved run description: one attribute per section, and ``base_dir``: the
+    directory of the preset it was loaded from ("": the current directory), where the user code
+    the preset names (``"module:name"``) is looked up; not a TOML key (kept by :meth:`replace`)."""
 
     particles: Particles = field(default_factory=Particles)
     box: Box = field(default_factory=Box)
@@ -191,6 +268,7 @@ class Config:
     run: Run = field(default_factory=Run)
     output: Output = field(default_factory=Output)
     initial: Initial = field(default_factory=Initial)
+    base_dir: str = field(default="", compare=False)
 
     # ---- derived quantities -------------------------------------------------------------
     @property
@@ -204,9 +282,12 @@ class Config:
         return self.neighbor.skin if self.neighbor.skin > 0 else DEFAULT_SKIN * self.particles.diameter
 
     @property
-    def gamma(self) -> float:
-        """Dimensionless peak acceleration Gamma = A (2 pi f)^2 / g (:func:`taichigran.model.shaking.gamma`)."""
-        return peak_acceleration(self.shaking.amplitude, self.shaking.frequency, self.gravity.g)
+    def gamma(self) -> float | None:
+        """Dimensionless peak acceleration Gamma of a built-in motion for |g| at t = 0 (the sine's
+        A (2 pi f)^2 / g, :mod:`taichigran.model.shaking`); None where the kind defines none
+        (two-frequency, taps, a user class: the engine's ``Simulation.gamma`` asks the motion)."""
+        law = self.shaking.law()
+        return None if law is None else law.gamma(self.gravity.reference)
 
     # ---- conversion ---------------------------------------------------------------------
     def to_dict(self) -> dict:
@@ -214,10 +295,13 @@ class Config:
         out = {}
         for name in SECTIONS:
             sec = getattr(self, name)
+            keys = _written_keys(name, sec)
             out[name] = {
                 _TOML_NAMES.get((name, f.name), f.name): _plain(getattr(sec, f.name))
-                for f in dataclasses.fields(sec)
+                for f in dataclasses.fields(sec) if f.name in keys
             }
+            if name == "shaking":
+                out[name].update({k: _plain(v) for k, v in sec.parameters.items()})
         return out
 
     def to_toml(self) -> str:
@@ -237,10 +321,36 @@ class Config:
     def replace(self, overrides: dict) -> "Config":
         """A copy with dotted-key overrides applied and validated."""
         data = self.to_dict()
+        for section, key in (("shaking", "kind"), ("gravity", "schedule")):
+            new = overrides.get(f"{section}.{key}")
+            if new is not None:  # a new kind: only the keys both kinds read carry over
+                kept = ()
+                if section == "shaking" and isinstance(new, str):
+                    reads = COMMON_SHAKING_KEYS if ":" in new else KIND_KEYS.get(new, ())
+                    kept = ("duration",) + tuple(k for k in COMMON_SHAKING_KEYS if k in reads)
+                data[section] = {k: v for k, v in data[section].items() if k in kept}
         for dotted, value in overrides.items():
             section, key = _split_key(dotted)
             data.setdefault(section, {})[key] = value
-        return from_dict(data)
+        cfg = from_dict(data)
+        cfg.base_dir = self.base_dir
+        return cfg
+
+
+def _written_keys(name: str, sec) -> set:
+    """The fields of section ``sec`` that its TOML table holds: for [shaking] and [gravity] the
+    keys of its kind (the kind itself unless it is the default sine / constant), else all."""
+    if name == "shaking":
+        keys = set(COMMON_SHAKING_KEYS) | {"duration"} if sec.is_user_class else set(KIND_KEYS[sec.kind]) | {"duration"}
+        if sec.kind != "sine":
+            keys.add("kind")
+    elif name == "gravity":
+        keys = set(GRAVITY_KEYS[sec.schedule])
+        if sec.schedule != "constant":
+            keys.add("schedule")
+    else:
+        return {f.name for f in dataclasses.fields(sec)}
+    return {k for k in keys if getattr(sec, k) is not None}
 
 
 def _plain(value):
@@ -301,6 +411,20 @@ def _coerce(section: str, key: str, value, typ):
         if not isinstance(value, str):
             raise InputError(f"{where} must be a string, got {value!r}")
         return value
+    if typ is Vectors:
+        if not isinstance(value, (list, tuple)):
+            value = [value]
+        out = Vectors()
+        for v in value:
+            if isinstance(v, (list, tuple)):
+                if len(v) != 3 or any(isinstance(c, bool) or not isinstance(c, (int, float)) for c in v):
+                    raise InputError(f"{where} must hold numbers or 3-vectors of numbers, got {v!r}")
+                out.append([float(c) for c in v])
+            elif isinstance(v, bool) or not isinstance(v, (int, float)):
+                raise InputError(f"{where} must hold numbers or 3-vectors of numbers, got {v!r}")
+            else:
+                out.append(float(v))
+        return out
     if typ is list:
         if not isinstance(value, (list, tuple)):
             value = [value]
@@ -322,20 +446,109 @@ def from_dict(data: dict) -> Config:
         if name not in SECTIONS:
             raise InputError(f"unknown config section '{name}'{_suggest(name, SECTIONS)}")
         if not isinstance(table, dict):
-            raise InputError(f"'{name}' must be a table ([{name}])")
+                raise InputError(f"'{name}' must be a table ([{name}])")
         cls = SECTIONS[name]
         hints = get_type_hints(cls)
         known = {_TOML_NAMES.get((name, f.name), f.name): f.name for f in dataclasses.fields(cls)}
+        known.pop("parameters", None)  # [shaking]: not a key; a user class's own keys
         kwargs = {}
+        if name == "shaking":
+            table = _shaking_table(table, kwargs)
+        elif name == "gravity":
+            _check_gravity_keys(table)
         for key, value in table.items():
             if key not in known:
                 raise InputError(f"unknown key '{name}.{key}'{_suggest(key, known)}")
             attr = known[key]
-            kwargs[attr] = _coerce(name, key, value, hints[attr])
+            kwargs[attr] = _coerce(name, key, value, _optional_inner(hints[attr]))
         sections[name] = cls(**kwargs)
     cfg = Config(**sections)
     validate(cfg)
     return cfg
+
+
+def _optional_inner(typ):
+    """X for ``X | None``, else typ."""
+    args = [a for a in getattr(typ, "__args__", ()) if a is not type(None)]
+    return args[0] if len(args) == 1 and type(None) in getattr(typ, "__args__", ()) else typ
+
+
+#: the [shaking] keys a user motion class shares with the built-in kinds (given to its ``set``)
+COMMON_SHAKING_KEYS = ("amplitude", "frequency", "phase")
+
+
+def _shaking_table(table: dict, kwargs: dict) -> dict:
+    """The [shaking] keys of its kind: a built-in kind's keys are checked (one missing or one of
+    another kind: InputError); for a user class the keys beyond kind, amplitude, frequency,
+    phase and duration go to kwargs["parameters"]. Returns the keys left for the dataclass."""
+    kind = table.get("kind", "sine")
+    if not isinstance(kind, str):
+        raise InputError(f"shaking.kind must be a string, got {kind!r}")
+    if ":" in kind:
+        base = ("kind", "duration") + COMMON_SHAKING_KEYS
+        kwargs["parameters"] = {k: v for k, v in table.items() if k not in base}
+        return {k: v for k, v in table.items() if k in base}
+    if kind not in KIND_KEYS:
+        raise InputError(f"shaking.kind must be one of {', '.join(KIND_KEYS)} or \"module:Class\", "
+                         f"got {kind!r}{_suggest(kind, KIND_KEYS)}")
+    allowed = ("kind", "duration") + KIND_KEYS[kind]
+    for key in table:
+        if key not in allowed:
+            raise InputError(f"shaking.{key} is not a parameter of kind {kind!r} (its keys: {', '.join(allowed)})")
+    for key in KIND_KEYS[kind]:
+        if key in REQUIRED_KEYS and key not in table:
+            raise InputError(f"shaking kind {kind!r} needs shaking.{key}")
+    return table
+
+
+def _check_gravity_keys(table: dict) -> None:
+    schedule = table.get("schedule", "constant")
+    if schedule not in GRAVITY_SCHEDULES:
+        raise InputError(f"gravity.schedule must be one of {', '.join(GRAVITY_SCHEDULES)}, got {schedule!r}")
+    allowed = ("schedule",) + GRAVITY_KEYS[schedule]
+    for key in table:
+        if key not in allowed:
+            raise InputError(f"gravity.{key} is not a key of schedule {schedule!r} (its keys: {', '.join(allowed)})")
+    needed = {"piecewise": ("times", "values"), "function": ("function",)}.get(schedule, ())
+    for key in needed:
+        if key not in table:
+            raise InputError(f"gravity schedule {schedule!r} needs gravity.{key}")
+
+
+def _validate_gravity(g: Gravity) -> None:
+    if not math.isfinite(g.g):
+        raise InputError("gravity.g must be finite")
+    if g.schedule == "piecewise":
+        times, values = g.times, g.values
+        if len(times) != len(values) or not times:
+            raise InputError(f"gravity.times and gravity.values must have the same length >= 1, "
+                             f"got {len(times)} and {len(values)}")
+        if not all(math.isfinite(t) for t in times) or any(b <= a for a, b in zip(times, times[1:])):
+            raise InputError(f"gravity.times must be finite and strictly increasing, got {times}")
+        if len({isinstance(v, list) for v in values}) != 1:
+            raise InputError("gravity.values must be all numbers (g along -z) or all 3-vectors")
+        if not all(math.isfinite(c) for v in values for c in (v if isinstance(v, list) else [v])):
+            raise InputError("gravity.values must be finite")
+        if g.interpolation not in (None, "step", "linear"):
+            raise InputError(f"gravity.interpolation must be 'step' or 'linear', got {g.interpolation!r}")
+
+
+def _validate_shaking(s: Shaking) -> None:
+    _non_negative("shaking.duration", s.duration)
+    for key in COMMON_SHAKING_KEYS if s.is_user_class else KIND_KEYS[s.kind]:
+        value = getattr(s, key)
+        if value is None:
+            continue
+        if key.startswith("phase"):
+            if not math.isfinite(value):
+                raise InputError(f"shaking.{key} must be finite")
+        elif key in ("tap_duration", "tap_period", "ramp_time"):
+            _positive(f"shaking.{key}", value)
+        else:
+            _non_negative(f"shaking.{key}", value)
+    if s.kind == "taps" and s.tap_duration > s.tap_period:
+        raise InputError(f"shaking.tap_duration ({s.tap_duration:g} s) must not exceed shaking.tap_period "
+                         f"({s.tap_period:g} s)")
 
 
 def _positive(where: str, value: float):
@@ -383,13 +596,8 @@ def validate(cfg: Config) -> None:
             raise InputError(f"{sec}.kt must be positive when {sec}.xmu > 0")
     if cfg.contact.dampflag not in (0, 1):
         raise InputError(f"contact.dampflag must be 0 or 1, got {cfg.contact.dampflag}")
-    if not math.isfinite(cfg.gravity.g):
-        raise InputError("gravity.g must be finite")
-    _non_negative("shaking.amplitude", cfg.shaking.amplitude)
-    _non_negative("shaking.frequency", cfg.shaking.frequency)
-    _non_negative("shaking.duration", cfg.shaking.duration)
-    if not math.isfinite(cfg.shaking.phase):
-        raise InputError("shaking.phase must be finite")
+    _validate_gravity(cfg.gravity)
+    _validate_shaking(cfg.shaking)
     _positive("settle.ke_threshold", cfg.settle.ke_threshold)
     _positive("settle.max_time", cfg.settle.max_time)
     _positive("settle.check_interval", cfg.settle.check_interval)
@@ -440,6 +648,7 @@ def load_preset(path: str | os.PathLike, overrides: dict | None = None) -> Confi
     except UnicodeDecodeError:
         raise InputError(f"preset {path} is not UTF-8 text") from None
     cfg = config_from_toml(text, path)
+    cfg.base_dir = os.path.dirname(os.path.abspath(path))
     if overrides:
         cfg = cfg.replace(overrides)
     return cfg

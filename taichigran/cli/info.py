@@ -15,12 +15,27 @@ def add_arguments(p) -> None:
     add_set_option(p)
 
 
+def check_user_code(cfg) -> None:
+    """Load the user code the preset names for the motion and gravity (InputError, exit 2, when
+    it is missing or of the wrong kind), without starting Taichi (imported only for such code)."""
+    if cfg.shaking.is_user_class:
+        from ..engine.motions import motion_class
+
+        motion_class(cfg.shaking.kind, cfg.base_dir)
+    if cfg.gravity.schedule == "function":
+        from ..engine.gravity import load_function
+
+        load_function(cfg.gravity.function, cfg.base_dir)
+
+
 def run(args) -> int:
     """Exit 2 (after printing everything) when the time step is unstable."""
     from ..model import stability
+    from ..model.shaking import describe as describe_motion
     from ..run.plan import Plan
 
     cfg = load_preset_with_overrides(args.preset, args.set)
+    check_user_code(cfg)
     plan = Plan.from_config(cfg)
     limit, spring = stability.stability_limit(cfg)
     wall = plan.wall_time_estimate()
@@ -37,8 +52,8 @@ def run(args) -> int:
         ("time step", f"dt = {cfg.run.dt:g} s; stability limit {limit:.3g} s ({spring} spring); "
                       f"dt / limit = {cfg.run.dt / limit:.2f}" + ("  UNSTABLE" if cfg.run.dt >= limit else "")),
         ("contact time", f"pair {stability.contact_time(cfg):.3g} s = {stability.contact_time(cfg) / cfg.run.dt:.0f} steps"),
-        ("shaking", f"A = {cfg.shaking.amplitude:g} m, f = {cfg.shaking.frequency:g} Hz, Gamma = {cfg.gamma:.3g}, "
-                    f"xmu = {cfg.contact.xmu:g} (wall {cfg.wall.xmu:g})"),
+        ("shaking", f"{describe_motion(cfg.shaking, cfg.gamma)}, xmu = {cfg.contact.xmu:g} (wall {cfg.wall.xmu:g})"),
+        ("gravity", cfg.gravity.describe()),
         ("steps", steps),
         ("output", f"{plan.n_frames} frames (every {plan.frame_every:,} steps), {plan.n_observables:,} observable rows, "
                    f"(r)MSD at {len(plan.waiting_steps)} waiting times x {plan.n_lags} lags"),

@@ -5,7 +5,10 @@ Keys: ``state/<field>`` (the :mod:`~taichigran.engine.state` arrays and ``state/
 ``neighbors/<array>`` (:meth:`NeighborList.to_numpy
 <taichigran.engine.neighbors.NeighborList.to_numpy>`), the clocks (step_count, shaking_steps,
 shaking, lid_height, forces_valid), the shaking and friction parameters (amplitude, frequency,
-phase, xmu, wall_xmu), n and the random generator's state (rng_state, its repr as bytes).
+phase, xmu, wall_xmu), the container motion's and the gravity schedule's parameters
+(``motion/<name>``, ``gravity/<name>``: their ``parameters()``), n and the random generator's
+state (rng_state, its repr as bytes). A checkpoint without ``motion/`` keys (written before
+they existed) restores amplitude, frequency and phase.
 """
 
 import ast
@@ -27,6 +30,8 @@ def get_checkpoint(sim) -> dict:
         xmu=sim.cfg.contact.xmu, wall_xmu=sim.cfg.wall.xmu, n=sim.n,
         rng_state=np.frombuffer(repr(sim._rng.bit_generator.state).encode(), dtype=np.uint8),
     )
+    ck.update({f"motion/{k}": float(v) for k, v in sim.motion.parameters().items()})
+    ck.update({f"gravity/{k}": np.asarray(v) for k, v in sim.gravity.parameters().items()})
     return ck
 
 
@@ -47,6 +52,12 @@ def set_checkpoint(sim, ck: dict) -> None:
     sim._restore_clocks(step_count=int(ck["step_count"]), shaking_steps=int(ck["shaking_steps"]),
                         shaking=bool(int(ck["shaking"])), lid_height=float(ck["lid_height"]),
                         forces_valid=bool(int(ck["forces_valid"])))
-    sim.set_shaking(float(ck["amplitude"]), float(ck["frequency"]), float(ck["phase"]))
+    motion = {k.split("/", 1)[1]: float(v) for k, v in ck.items() if k.startswith("motion/")}
+    if not motion:
+        motion = {k: float(ck[k]) for k in ("amplitude", "frequency", "phase")}
+    sim.set_shaking(**motion)
+    gravity = {k.split("/", 1)[1]: np.asarray(v) for k, v in ck.items() if k.startswith("gravity/")}
+    if gravity:
+        sim.gravity.set_parameters(**gravity)
     sim.set_friction(float(ck["xmu"]), float(ck["wall_xmu"]))
     sim._rng.bit_generator.state = ast.literal_eval(bytes(np.asarray(ck["rng_state"], dtype=np.uint8)).decode())

@@ -1,19 +1,18 @@
-"""The closed box: six flat walls shaken together along z (MODEL.md section 3).
+"""The closed box: six flat walls moved together by a container motion (MODEL.md section 3).
 
-Walls x-lo, x-hi, y-lo, y-hi stay at x = 0, Lx and y = 0, Ly but move with the container
-velocity w'(t) e_z, which enters their tangential contact; walls z-lo, z-hi sit at
-z = w(t) and z = H + w(t), where H is the lid height (the insertion height until shaking starts,
-then box.size[2]).
+A :class:`ContainerMotion` moves the container along one axis (``axis``) by w(t): the container's
+displacement is the vector u = w e_axis [m] and its velocity w' e_axis [m/s]. The walls sit at
+lower corner u and upper corner (Lx, Ly, H) + u, where H is the lid height (the insertion
+height until shaking starts, then box.size[2]); all six move with the container velocity, which
+enters their tangential contact (the walls normal to e_axis also move along their normal).
 
-The motion w(t) is a :class:`ContainerMotion`; :class:`SinusoidalShaking` is the paper's.
+The built-in motions (the paper's sinusoid and the others of ``[shaking] kind``) are in
+:mod:`taichigran.engine.motions`.
 """
 
 import abc
-import math
 
 import taichi as ti
-
-from ..model import shaking
 
 vec3 = ti.types.vector(3, ti.f64)
 
@@ -30,12 +29,18 @@ class ContainerMotion(abc.ABC):
     twins ``offset_py``, ``velocity_py`` (for the outputs: ``get_state``, the observables). It
     may hold Taichi fields; the engine compiles its kernels for one motion object.
 
+    ``axis``: the axis the container moves along (0 = x, 1 = y, 2 = z, the default; a class
+    attribute, read when the kernels are compiled); offset and velocity are the displacement and
+    velocity along it.
+
     ``amplitude`` [m], ``frequency`` [Hz], ``phase`` [rad]: the shaking parameters of the
     config, set through :meth:`set` (at creation, by ``Simulation.set_shaking`` and when a
-    checkpoint is loaded) and stored in checkpoints; a motion that has no use for them keeps
-    the base class's :meth:`set`, which only records them.
+    checkpoint is loaded); a motion that has no use for them keeps the base class's
+    :meth:`set`, which only records them. :meth:`parameters` / :meth:`set_parameters` are what a
+    checkpoint stores and restores (by default these three).
     """
 
+    axis: int = 2
     amplitude: float = 0.0
     frequency: float = 0.0
     phase: float = 0.0
@@ -44,13 +49,22 @@ class ContainerMotion(abc.ABC):
         """Take the shaking parameters (amplitude [m], frequency [Hz], phase [rad])."""
         self.amplitude, self.frequency, self.phase = float(amplitude), float(frequency), float(phase)
 
+    def parameters(self) -> dict:
+        """The motion's parameters (name -> float), as a checkpoint stores them."""
+        return {"amplitude": self.amplitude, "frequency": self.frequency, "phase": self.phase}
+
+    def set_parameters(self, **values) -> None:
+        """Restore :meth:`parameters` (any subset)."""
+        p = {**self.parameters(), **values}
+        self.set(p["amplitude"], p["frequency"], p["phase"])
+
     @abc.abstractmethod
     def offset(self, t):
-        """``@ti.func``: the container's z offset w(t) [m]."""
+        """``@ti.func``: the container's displacement w(t) [m] along ``axis``."""
 
     @abc.abstractmethod
     def velocity(self, t):
-        """``@ti.func``: the container velocity w'(t) [m/s]."""
+        """``@ti.func``: the container velocity w'(t) [m/s] along ``axis``."""
 
     @abc.abstractmethod
     def offset_py(self, t: float) -> float:
@@ -65,39 +79,10 @@ class ContainerMotion(abc.ABC):
         defines one (None here)."""
         return None
 
-
-@ti.data_oriented
-class SinusoidalShaking(ContainerMotion):
-    """w(t) = A sin(2 pi f t + phase) [m] (the formulas of :mod:`taichigran.model.shaking`)."""
-
-    def __init__(self, amplitude: float, frequency: float, phase: float):
-        self.params = ti.field(ti.f64, shape=3)  # A [m], angular frequency 2 pi f [1/s], phase [rad]
-        self.set(amplitude, frequency, phase)
-
-    def set(self, amplitude: float, frequency: float, phase: float) -> None:
-        super().set(amplitude, frequency, phase)
-        self.params[0] = self.amplitude
-        self.params[1] = 2.0 * math.pi * self.frequency
-        self.params[2] = self.phase
-
-    @ti.func
-    def offset(self, t):
-        """w(t) = A sin(omega t + phase), omega = 2 pi f."""
-        return self.params[0] * ti.sin(self.params[1] * t + self.params[2])
-
-    @ti.func
-    def velocity(self, t):
-        """w'(t) = A omega cos(omega t + phase)."""
-        return self.params[0] * self.params[1] * ti.cos(self.params[1] * t + self.params[2])
-
-    def offset_py(self, t: float) -> float:
-        return shaking.offset(self.amplitude, self.frequency, self.phase, t)
-
-    def velocity_py(self, t: float) -> float:
-        return shaking.velocity(self.amplitude, self.frequency, self.phase, t)
-
-    def gamma(self, g: float) -> float:
-        return shaking.gamma(self.amplitude, self.frequency, g)
+    def peak_offset(self) -> float:
+        """A bound on |w(t)| [m] (sizes the neighbour grid around the container; the grid stays
+        exact beyond it, only slower): the amplitude here."""
+        return abs(self.amplitude)
 
 
 @ti.func

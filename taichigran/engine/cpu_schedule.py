@@ -320,7 +320,7 @@ class WorkerSchedule:
             moved = 0
             for i in range(begin, end):  # the slices cover all particles: every kick factor is fresh
                 self.ops.store_kick_factors_particle(i)
-                moved |= self.ops.kick_drift_particle(i, 0, self.ops.wall_lo[None][2])
+                moved |= self.ops.kick_drift_particle(i, 0, self.ops.wall_lo[None])
                 rotate(self.state, i, self.ops.dt[None])
             if moved or (w == 0 and self.nlist.flags[REBUILD_REQUESTED]):
                 ti.atomic_or(self.rebuild_due[1], 1)
@@ -329,6 +329,7 @@ class WorkerSchedule:
                 if self.ops.shaking[None] > 0:
                     steps += 1
                 lo, hi, v_wall = self.ops.container(steps)
+                g = self.ops.gravity_at(steps)
                 parity = s % 2
                 if ti.atomic_or(self.rebuild_due[1 - parity], 0):
                     if w == 0:
@@ -340,7 +341,7 @@ class WorkerSchedule:
                     for i in range(begin, end):
                         self.nlist.find_mirrors(i)
                     if w == 0:
-                        self.ops.finish_rebuild(lo[2])
+                        self.ops.finish_rebuild(lo)
                         self._split_by_work(n_workers)
                     passed = self._list_deferred(w, n_workers, passed)
                     begin = ti.atomic_or(self.bounds[w], 0)
@@ -353,7 +354,7 @@ class WorkerSchedule:
                     for i in range(begin + done * OWN_CHUNK, ti.min(begin + (done + 1) * OWN_CHUNK, end)):
                         self.ops.owned_forces_particle(i, 1, pt)
                         if not self.deferred[i]:
-                            moved |= self.ops.finish_particle(i, lo, hi, v_wall, last, pt, wt)
+                            moved |= self.ops.finish_particle(i, lo, hi, v_wall, g, last, pt, wt)
                     done += 1
                 for dv in range(1, n_workers):  # then the first sweep of the others' top chunks
                     self._steal_chunks((w + dv) % n_workers, parity, pt)
@@ -379,7 +380,7 @@ class WorkerSchedule:
                     for q in range(chunk, ti.min(chunk + DEFERRED_CHUNK, n_late)):
                         i = self._late_particle(q, n_deferred, parity, n_workers)
                         if i >= 0:
-                            moved |= self.ops.finish_particle(i, lo, hi, v_wall, last, pt, wt)
+                            moved |= self.ops.finish_particle(i, lo, hi, v_wall, g, last, pt, wt)
                     chunk = ti.atomic_add(self.claimed[parity], DEFERRED_CHUNK)
                 if moved:
                     ti.atomic_or(self.rebuild_due[parity], 1)
@@ -396,3 +397,4 @@ class WorkerSchedule:
             if w == 0:
                 self.ops.shaking_steps[None] = steps
                 self.ops.wall_lo[None], self.ops.wall_hi[None], self.ops.wall_velocity[None] = self.ops.container(steps)
+                self.ops.g[None] = self.ops.gravity_at(steps)

@@ -9,8 +9,8 @@ threads:
    keeps the shear history in i's slot (``nlist.shear_history``) and *pushes* the force F on i
    and the torque vector tor (zero when the spheres do not touch) into j's slot of the pair
    (``nlist.pushed_force`` and ``nlist.pushed_torque``); j's side is -F and -r_j tor.
-2. ``complete_force`` (each i): subtracts the contributions pushed to it (in slot order), gravity
-   m g along -z, then the six walls, in the order LAMMPS adds them (pairs, gravity, walls).
+2. ``complete_force`` (each i): subtracts the contributions pushed to it (in slot order), adds
+   gravity m g (g the vector of the gravity schedule, (0, 0, -9.81) m/s^2 by default), then the six walls, in the order LAMMPS adds them (pairs, gravity, walls).
 """
 
 import taichi as ti
@@ -20,9 +20,9 @@ from .container import N_WALLS, wall_separation
 
 vec3 = ti.types.vector(3, ti.f64)
 
-#: The parameters of the force evaluation: the pair and the wall contact laws and gravity g
-#: [m/s^2] (the force m g along -z).
-ForceParameters = ti.types.struct(pair=ContactLaw, wall=ContactLaw, g=ti.f64)
+#: The parameters of the force evaluation: the pair and the wall contact laws (gravity, which
+#: may change with time, comes from the gravity schedule at each step).
+ForceParameters = ti.types.struct(pair=ContactLaw, wall=ContactLaw)
 
 
 @ti.func
@@ -171,12 +171,12 @@ def add_wall_forces(state: ti.template(), prm, i, f, tau, lo, hi, v_wall, dt, up
 
 
 @ti.func
-def complete_force(state: ti.template(), nlist: ti.template(), prm, i, lo, hi, v_wall, dt,
+def complete_force(state: ti.template(), nlist: ti.template(), prm, i, lo, hi, v_wall, g, dt,
                    update_history, pair_tangential: ti.template(), wall_tangential: ti.template()):
     """Sweep 2 for particle i (after sweep 1 of the owners of all its pairs): F_i and tau_i are the owned
-    pair contacts, the pushed ones, gravity m g along -z, then the walls."""
+    pair contacts, the pushed ones, gravity m g (g [m/s^2], vec3), then the walls."""
     f, tau = pushed_pair_forces(state, nlist, i, state.force[i], state.torque[i], pair_tangential)
-    f[2] -= state.mass[i] * prm.g
+    f += state.mass[i] * g  # along z: f_z + m (-g_z) = f_z - m g_z, bitwise
     f, tau = add_wall_forces(state, prm, i, f, tau, lo, hi, v_wall, dt, update_history, wall_tangential)
     state.force[i] = f
     state.torque[i] = tau

@@ -36,7 +36,7 @@ class PerStepSchedule:
     @ti.kernel
     def kick_drift(self, finish_previous: ti.i32):
         for i in range(self.n):
-            if self.ops.kick_drift_particle(i, finish_previous, self.ops.wall_lo[None][2]):
+            if self.ops.kick_drift_particle(i, finish_previous, self.ops.wall_lo[None]):
                 self.ops.nlist.flags[REBUILD_REQUESTED] = 1
             rotate(self.ops.state, i, self.ops.dt[None])
 
@@ -48,7 +48,7 @@ class PerStepSchedule:
             self.ops.owned_forces_particle(i, update_history, pt)
         for i in range(self.n):
             self.ops.complete_force_particle(i, self.ops.wall_lo[None], self.ops.wall_hi[None],
-                                             self.ops.wall_velocity[None], update_history, pt, wt)
+                                             self.ops.wall_velocity[None], self.ops.g[None], update_history, pt, wt)
 
     @ti.kernel
     def store_kick_factors(self):

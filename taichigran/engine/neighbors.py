@@ -76,7 +76,7 @@ class NeighborList:
         fb.dense(ti.i, self.n_cells + 1).place(self.cell_start, self.cell_fill)
         self.flags = ti.field(ti.i32)  # indexed REBUILD_REQUESTED, OVERFLOWED, REBUILDS, ROWS_TO_REBUILD
         fb.dense(ti.i, 4).place(self.flags)
-        self.ref_offset = ti.field(ti.f64)  # the container's z offset [m] at the last build
+        self.ref_offset = ti.Vector.field(3, ti.f64)  # the container's displacement [m] at the last build
         fb.dense(ti.i, 1).place(self.ref_offset)
         self._tree = fb.finalize()
         self.request_rebuild()
@@ -176,13 +176,13 @@ class NeighborList:
 
     # ---- Taichi side -----------------------------------------------------------------------
     @ti.func
-    def moved_too_far(self, state: ti.template(), i, offset):
+    def moved_too_far(self, state: ti.template(), i, displacement):
         """1 when particle i moved more than skin/2 since the last build, relative to the container
-        (offset: its z offset now [m]), else 0: then the list must be rebuilt. Any displacement u
-        common to all particles may be subtracted: |dx_i - u| < skin/2 for every i gives
-        |dx_i - dx_j| < skin for every pair, so no pair left out of the list can touch."""
+        (displacement: the container's now, vec3 [m]), else 0: then the list must be rebuilt. Any
+        displacement u common to all particles may be subtracted: |dx_i - u| < skin/2 for every i
+        gives |dx_i - dx_j| < skin for every pair, so no pair left out of the list can touch."""
         d = state.position[i] - self.x_ref[i]
-        d[2] -= offset - self.ref_offset[0]
+        d -= displacement - self.ref_offset[0]
         return ti.select(d.dot(d) > 0.25 * self.skin * self.skin, 1, 0)
 
     @ti.func

@@ -3,12 +3,14 @@
 An :class:`Engine` holds the fields (state, neighbour list, step parameters, schedules,
 diagnostics) and, through them, the compiled kernels. Compiling the kernels for a new set of
 fields takes seconds, so engines are pooled: a new Simulation with the same structure (N, box,
-neighbour grid, motion type) takes over the fields and kernels of a closed one, reset to zero.
+neighbour grid, built-in motion and gravity kinds) takes over the fields and kernels of a closed
+one, reset to zero, its motion and gravity given the new parameters.
 """
+
+from dataclasses import dataclass
 
 import numpy as np
 
-from .container import SinusoidalShaking
 from .cpu_schedule import WorkerSchedule
 from .diagnostics import Diagnostics
 from .gpu_schedule import PerStepSchedule
@@ -21,22 +23,42 @@ POOL_SIZE = 6  # closed engines kept for reuse
 _pool: dict = {}  # structure key -> free engines
 
 
+@dataclass(frozen=True)
+class BuiltIn:
+    """A built-in motion or gravity schedule the pool may share: made as ``cls(**parameters)``,
+    or taken over from a pooled engine with the same ``cls`` and ``structure`` (what its
+    kernels are compiled for, e.g. the number of points of a schedule) through
+    ``set_parameters(**parameters)``."""
+
+    cls: type
+    parameters: dict
+    structure: tuple = ()
+
+    @property
+    def key(self) -> tuple:
+        return (self.cls, self.structure)
+
+    def make(self):
+        return self.cls(**self.parameters)
+
+
 class Engine:
     """The fields and kernels for n particles in a box [m] (3,), with the neighbour grid ``grid``
-    (the :class:`~taichigran.engine.neighbors.NeighborList` arguments) and a container motion
-    (None: a :class:`~taichigran.engine.container.SinusoidalShaking`, set by the Simulation).
+    (the :class:`~taichigran.engine.neighbors.NeighborList` arguments), a container motion and a
+    gravity schedule (objects, or :class:`BuiltIn` recipes).
 
-    state, nlist, motion; ops (the step operations and their fields); worker_schedule (the CPU
-    schedule); per_step_schedule (the per-step kernels); diagnostics.
+    state, nlist, motion, gravity; ops (the step operations and their fields); worker_schedule
+    (the CPU schedule); per_step_schedule (the per-step kernels); diagnostics.
     """
 
-    def __init__(self, n, box, grid, motion):
+    def __init__(self, n, box, grid, motion, gravity):
         self.n = n
         box = np.asarray(box, dtype=np.float64)
         self.state = ParticleState(n)
         self.nlist = NeighborList(n, **grid)
-        self.motion = motion if motion is not None else SinusoidalShaking(0.0, 0.0, 0.0)
-        self.ops = StepOperations(n, box, self.state, self.nlist, self.motion)
+        self.motion = motion.make() if isinstance(motion, BuiltIn) else motion
+        self.gravity = gravity.make() if isinstance(gravity, BuiltIn) else gravity
+        self.ops = StepOperations(n, box, self.state, self.nlist, self.motion, self.gravity)
         self.worker_schedule = WorkerSchedule(self.ops)
         self.per_step_schedule = PerStepSchedule(self.ops)
         self.diagnostics = Diagnostics(self.ops)
@@ -55,24 +77,28 @@ class Engine:
         self.worker_schedule.reset()
 
 
-def acquire(n, box, grid, motion) -> Engine:
-    """A free pooled engine of this structure, reset, or a new one (always new for a motion
-    object given by the caller: its kernels are compiled for that object)."""
-    key = (n, tuple(box), tuple(sorted(grid.items())), type(motion) if motion is not None else None)
-    free = _pool.get(key)
-    if free and motion is None:
+def acquire(n, box, grid, motion, gravity) -> Engine:
+    """A free pooled engine of this structure, reset, or a new one. motion, gravity:
+    :class:`BuiltIn` recipes (shared through the pool) or objects (always a new engine: its
+    kernels are compiled for those objects; it is not pooled)."""
+    poolable = isinstance(motion, BuiltIn) and isinstance(gravity, BuiltIn)
+    key = (n, tuple(box), tuple(sorted(grid.items())), motion.key, gravity.key) if poolable else None
+    free = _pool.get(key) if poolable else None
+    if free:
         engine = free.pop()
         engine.reset()
+        engine.motion.set_parameters(**motion.parameters)
+        engine.gravity.set_parameters(**gravity.parameters)
     else:
-        engine = Engine(n, box, grid, motion)
+        engine = Engine(n, box, grid, motion, gravity)
     engine.key = key
     return engine
 
 
 def release(engine: Engine) -> None:
-    """Return a closed Simulation's engine to the pool (one with a caller's motion is dropped);
-    the oldest free engine beyond POOL_SIZE frees its fields."""
-    if engine.key is None or engine.key[3] is not None:
+    """Return a closed Simulation's engine to the pool (one with a caller's motion or gravity is
+    dropped); the oldest free engine beyond POOL_SIZE frees its fields."""
+    if engine.key is None:
         return
     _pool.setdefault(engine.key, []).append(engine)
     free = [(k, e) for k, lst in _pool.items() for e in lst]

@@ -41,9 +41,10 @@ def free_fall_time(height: float, g: float) -> float:
 
 
 def kinetic_energy_ratio(sim) -> float:
-    """Mean kinetic energy per particle over m g d (m, d: the mean sphere)."""
+    """Mean kinetic energy per particle over m g d (m, d: the mean sphere; g = |g(0)| of the
+    config's gravity, :attr:`taichigran.config.Gravity.reference`: the bed settles under g(0))."""
     cfg = sim.cfg
-    g = max(abs(cfg.gravity.g), 1e-30)
+    g = max(cfg.gravity.reference, 1e-30)
     return sum(sim.kinetic_energy()) / sim.n / (cfg.particle_mass * g * cfg.particles.diameter)
 
 
@@ -51,7 +52,7 @@ def at_rest(sim, since: float = 0.0) -> bool:
     """The settle criterion: at least the free-fall time of the insertion region has passed since
     ``since`` [s] (simulated time), and the mean kinetic energy per particle is below
     settle.ke_threshold * m g d."""
-    t_min = free_fall_time(sim.lid_height, sim.cfg.gravity.g)
+    t_min = free_fall_time(sim.lid_height, sim.cfg.gravity.reference)
     return sim.time - since >= t_min and kinetic_energy_ratio(sim) < sim.cfg.settle.ke_threshold
 
 

@@ -18,7 +18,9 @@ fields and kernels live in a pooled :class:`~taichigran.engine.pool.Engine`.
 User code hooks in at ``force_hooks``: callables ``hook(sim)`` (typically launching a Taichi
 kernel on ``sim.state``) run after every force evaluation (each step, and the setup evaluation
 at the start of a run), before the next kick, e.g. to add a per-particle force; the container
-motion is a :class:`~taichigran.engine.container.ContainerMotion` (``motion=``).
+motion is a :class:`~taichigran.engine.container.ContainerMotion` (``motion=``, default: the one
+of cfg.shaking, :mod:`~taichigran.engine.motions`) and gravity a
+:class:`~taichigran.engine.gravity.GravitySchedule` (``gravity=``, default: cfg.gravity's).
 """
 
 import math
@@ -32,11 +34,14 @@ from ..config import Config
 from ..errors import InputError, SimulationError
 from ..model import insertion, stability
 from ..model.sizing import list_capacity
+from ..model.shaking import KIND_KEYS
 from . import checkpoint, pool, protocol
 from .container import ContainerMotion
 from .contacts import ContactLaw
 from .cpu_schedule import MAX_WORKERS, PARTICLES_PER_WORKER
 from .forces import ForceParameters
+from .gravity import ConstantGravity, FunctionGravity, GravitySchedule, PiecewiseGravity, load_function, schedule_points
+from .motions import BUILT_IN, kind_parameters, load_motion
 from .runtime import init_taichi
 
 
@@ -44,22 +49,26 @@ class Simulation:
     """A closed, vertically shaken box of spheres.
 
     cfg: the resolved :class:`~taichigran.config.Config`; motion: a
-    :class:`~taichigran.engine.container.ContainerMotion` (default: the sinusoidal shaking of
-    cfg.shaking). Raises InputError when run.dt is unstable. The particle sizes are drawn here
+    :class:`~taichigran.engine.container.ContainerMotion` (default: the motion of cfg.shaking,
+    its ``kind``); gravity: a :class:`~taichigran.engine.gravity.GravitySchedule` (default: the
+    schedule of cfg.gravity). Raises InputError when run.dt is unstable or the motion or the
+    gravity schedule cannot be loaded. The particle sizes are drawn here
     (seeded by run.seed); positions come from :meth:`insert_particles` or :meth:`set_state`.
 
     Attributes: ``cfg``; ``n`` particles; ``dt`` [s]; ``box`` (3,) [m]; ``lid_height`` [m] (the
     insertion height until shaking starts, then box.size[2]); ``state`` (the
     :class:`~taichigran.engine.state.ParticleState` fields, for force hooks); ``nlist`` (the
-    :class:`~taichigran.engine.neighbors.NeighborList`, read-only use); ``motion``;
+    :class:`~taichigran.engine.neighbors.NeighborList`, read-only use); ``motion``; ``gravity``;
     ``force_hooks``; ``workers`` (CPU threads of the one-launch schedule, 0: per-step kernels;
     may be changed between steps); ``step_count``, ``shaking_steps`` (steps since creation, on
     the shaking clock); ``shaking`` (the clock runs); ``device`` (the Taichi settings).
     """
 
-    def __init__(self, cfg: Config, motion: ContainerMotion | None = None):
+    def __init__(self, cfg: Config, motion: ContainerMotion | None = None, gravity: GravitySchedule | None = None):
         if motion is not None and not isinstance(motion, ContainerMotion):
             raise InputError(f"motion must be a ContainerMotion, got {type(motion).__name__}")
+        if gravity is not None and not isinstance(gravity, GravitySchedule):
+            raise InputError(f"gravity must be a GravitySchedule, got {type(gravity).__name__}")
         self.cfg = cfg
         self.n = cfg.particles.count
         self.dt = cfg.run.dt
@@ -80,17 +89,26 @@ class Simulation:
         r_min, r_max = float(radii.min()), float(radii.max())
         skin = cfg.skin
         cutoff = 2 * r_max + skin
-        margin = 2 * cfg.shaking.amplitude + cutoff
-        grid = dict(
-            lo=(0.0, 0.0, -margin),
-            hi=(float(self.box[0]), float(self.box[1]), max(self.lid_height, float(self.box[2])) + margin),
-            cutoff=cutoff, skin=skin, capacity=list_capacity(r_min, r_max, skin),
-        )
-        self._engine = pool.acquire(self.n, tuple(self.box), grid, motion)
+        if motion is None:
+            motion = self._configured_motion(cfg)
+        gravity = gravity if gravity is not None else self._configured_gravity(cfg)
+        if isinstance(motion, pool.BuiltIn):
+            axis, peak = motion.cls.axis, cfg.shaking.law().peak_offset()
+        else:
+            axis, peak = motion.axis, motion.peak_offset()
+        margins = [0.0, 0.0, 0.0]  # the grid reaches past the walls the container moves
+        margins[axis] = 2 * peak + cutoff
+        lo = tuple(0.0 - m for m in margins)
+        top = max(self.lid_height, float(self.box[2]))
+        hi = (float(self.box[0]) + margins[0], float(self.box[1]) + margins[1], top + margins[2])
+        grid = dict(lo=tuple(lo), hi=tuple(hi), cutoff=cutoff, skin=skin, capacity=list_capacity(r_min, r_max, skin))
+        self._engine = pool.acquire(self.n, tuple(self.box), grid, motion, gravity)
         e = self._engine
-        self.state, self.nlist, self.motion = e.state, e.nlist, e.motion
+        self.state, self.nlist, self.motion, self.gravity = e.state, e.nlist, e.motion, e.gravity
         self._ops = e.ops
-        self.motion.set(cfg.shaking.amplitude, cfg.shaking.frequency, cfg.shaking.phase)
+        if not isinstance(motion, pool.BuiltIn):
+            self.motion.set(cfg.shaking.amplitude, cfg.shaking.frequency, cfg.shaking.phase)
+        self._check_gravity()
         self.state.radius.from_numpy(radii)
         self.state.mass.from_numpy(masses)
         self.state.orientation.from_numpy(np.tile([1.0, 0.0, 0.0, 0.0], (self.n, 1)))
@@ -105,6 +123,47 @@ class Simulation:
         self.force_hooks: list = []
         self._forces_valid = False  # False: the next step starts with a setup force evaluation
 
+    # ------------------------------------------------------------------ motion and gravity
+    @staticmethod
+    def _configured_motion(cfg: Config):
+        """The motion of cfg.shaking: a pooled built-in kind, or the user's class (loaded here)."""
+        s = cfg.shaking
+        if s.is_user_class:
+            return load_motion(s, cfg.base_dir)
+        return pool.BuiltIn(BUILT_IN[s.kind], kind_parameters(s))
+
+    @staticmethod
+    def _configured_gravity(cfg: Config):
+        """The gravity schedule of cfg.gravity, as a pooled built-in."""
+        g = cfg.gravity
+        if g.schedule == "piecewise":
+            times, values = schedule_points(g)
+            linear = g.interpolation == "linear"
+            return pool.BuiltIn(PiecewiseGravity, dict(times=times, values=values, linear=linear), (len(times), linear))
+        if g.schedule == "function":
+            fn = load_function(g.function, cfg.base_dir)
+            return pool.BuiltIn(FunctionGravity, dict(function=fn), (fn,))
+        return pool.BuiltIn(ConstantGravity, dict(g=g.g))
+
+    def _check_gravity(self) -> None:
+        """Evaluate g(0) once: a user function that does not compile or returns no finite
+        3-vector is an InputError before anything runs."""
+        try:
+            g0 = self.gravity.value(0.0)
+        except InputError:
+            raise
+        except Exception as exc:  # Taichi's compile errors: one line naming the schedule
+            first = str(exc).strip().splitlines()[0] if str(exc).strip() else type(exc).__name__
+            raise InputError(f"gravity schedule {type(self.gravity).__name__}: g(t) does not compile "
+                             f"as a @ti.func returning a vec3 ({first})") from None
+        if g0.shape != (3,) or not np.all(np.isfinite(g0)):
+            raise InputError(f"gravity schedule {type(self.gravity).__name__}: g(0) = {g0} is not a finite 3-vector")
+
+    @property
+    def gamma(self) -> float | None:
+        """The motion's Gamma (peak acceleration over |g(0)|), None where it defines none."""
+        return self.motion.gamma(float(np.linalg.norm(self.gravity.value(0.0))))
+
     # ------------------------------------------------------------------ parameters
     def _set_parameters(self) -> None:
         c, w = self.cfg.contact, self.cfg.wall
@@ -112,19 +171,25 @@ class Simulation:
         self._ops.prm[None] = ForceParameters(
             pair=ContactLaw(kn=c.kn, kt=c.kt, gamma_n=c.gamma_n, gamma_t=c.gamma_t * damp, xmu=c.xmu),
             wall=ContactLaw(kn=w.kn, kt=w.kt, gamma_n=w.gamma_n, gamma_t=w.gamma_t * damp, xmu=w.xmu),
-            g=self.cfg.gravity.g,
         )
         self._pair_tangential = c.xmu > 0
         self._wall_tangential = w.xmu > 0
 
-    def set_shaking(self, amplitude=None, frequency=None, phase=None) -> None:
-        """Change the container motion live (amplitude [m], frequency [Hz], phase [rad])."""
+    def set_shaking(self, amplitude=None, frequency=None, phase=None, **parameters) -> None:
+        """Change the container motion live: amplitude [m], frequency [Hz], phase [rad], or another
+        parameter of its kind (e.g. amplitude2, tap_period; :data:`taichigran.model.shaking.KIND_KEYS`);
+        InputError for one the motion does not have. cfg.shaking follows where it holds the key."""
+        given = dict(amplitude=amplitude, frequency=frequency, phase=phase, **parameters)
+        values = {k: float(v) for k, v in given.items() if v is not None}
+        own = self.motion.parameters()
+        unknown = [k for k in values if k not in own]
+        if unknown:
+            raise InputError(f"set_shaking: the motion {type(self.motion).__name__} has no parameter {unknown[0]!r} "
+                             f"(its parameters: {', '.join(own)})")
         s = self.cfg.shaking
-        a = s.amplitude if amplitude is None else amplitude
-        f = s.frequency if frequency is None else frequency
-        p = s.phase if phase is None else phase
-        self.cfg = self.cfg.replace({"shaking.amplitude": a, "shaking.frequency": f, "shaking.phase": p})
-        self.motion.set(a, f, p)
+        in_config = ("amplitude", "frequency", "phase") if s.is_user_class else KIND_KEYS[s.kind]
+        self.cfg = self.cfg.replace({f"shaking.{k}": v for k, v in values.items() if k in in_config})
+        self.motion.set_parameters(**values)
 
     def set_friction(self, xmu=None, wall_xmu=None) -> None:
         """Change the Coulomb coefficients live (pair, wall); re-checks the time step."""
@@ -262,26 +327,48 @@ class Simulation:
         """Time [s] on the shaking clock (0 before :meth:`start_shaking`)."""
         return self.shaking_steps * self.dt
 
+    def container_offset_vector(self) -> np.ndarray:
+        """The container's displacement w(t) e_axis [m] (3,) at the current shaking time (0 before shaking)."""
+        u = np.zeros(3)
+        if self.shaking:
+            u[self.motion.axis] = self.motion.offset_py(self.shaking_time)
+        return u
+
+    def container_velocity_vector(self) -> np.ndarray:
+        """The container's velocity w'(t) e_axis [m/s] (3,) at the current shaking time (0 before shaking)."""
+        v = np.zeros(3)
+        if self.shaking:
+            v[self.motion.axis] = self.motion.velocity_py(self.shaking_time)
+        return v
+
     def container_offset(self) -> float:
-        """w(t) [m] at the current shaking time (0 before shaking)."""
-        return self.motion.offset_py(self.shaking_time) if self.shaking else 0.0
+        """The z component of :meth:`container_offset_vector` [m] (w(t) of a vertical motion)."""
+        return float(self.container_offset_vector()[2])
 
     def container_velocity(self) -> float:
-        """w'(t) [m/s] at the current shaking time (0 before shaking)."""
-        return self.motion.velocity_py(self.shaking_time) if self.shaking else 0.0
+        """The z component of :meth:`container_velocity_vector` [m/s] (w'(t) of a vertical motion)."""
+        return float(self.container_velocity_vector()[2])
 
     def container_bounds(self) -> tuple[np.ndarray, np.ndarray]:
         """Lower and upper corners [m] of the container now."""
-        w = self.container_offset()
-        return np.array([0.0, 0.0, w]), np.array([self.box[0], self.box[1], self.lid_height + w])
+        u = self.container_offset_vector()
+        return u, np.array([self.box[0], self.box[1], self.lid_height]) + u
+
+    def gravity_now(self) -> np.ndarray:
+        """g [m/s^2] (3,) at the current shaking time (g(0) before shaking)."""
+        return self.gravity.value(self.shaking_time)
 
     def get_state(self) -> dict:
         """Numpy copies of the state in id order (see :mod:`taichigran.engine.state`), plus
-        time, shaking_time [s], step, container_offset [m], container_velocity [m/s]."""
+        time, shaking_time [s], step, the container's displacement and velocity
+        container_offset_vector (3,) [m], container_velocity_vector (3,) [m/s] and their z
+        components container_offset [m], container_velocity [m/s]."""
         s = self.state.to_numpy()
+        u, v = self.container_offset_vector(), self.container_velocity_vector()
         s.update(
             time=self.time, shaking_time=self.shaking_time, step=self.step_count,
-            container_offset=self.container_offset(), container_velocity=self.container_velocity(),
+            container_offset=float(u[2]), container_velocity=float(v[2]),
+            container_offset_vector=u, container_velocity_vector=v,
         )
         return s
 

@@ -7,7 +7,7 @@ run the same operations in the same order (MODEL.md section 4), so they give ide
    then the rotation accumulators (:func:`~taichigran.engine.integrator.rotate`);
 2. forces at the wall positions of t + dt (after a requested neighbour-list rebuild), in two
    sweeps (:mod:`~taichigran.engine.forces`): the pair contacts each owner evaluates, then per
-   particle the shares pushed to it, gravity and the walls;
+   particle the shares pushed to it, gravity g(t) and the walls;
 3. after the last step, the final half kick.
 """
 
@@ -25,21 +25,28 @@ class StepOperations:
     """The per-particle step operations of n particles in a box of size ``box`` [m] (3,), and the
     fields they share:
 
-    - ``prm``: the :data:`~taichigran.engine.forces.ForceParameters` (pair and wall contact law, g);
+    - ``prm``: the :data:`~taichigran.engine.forces.ForceParameters` (pair and wall contact law);
     - ``dt`` [s]; ``lid_height`` [m] (the top wall's height above the floor, without w);
-    - ``shaking``: 1 once the shaking clock runs (before, the container stands still at w = 0);
+    - ``shaking``: 1 once the shaking clock runs (before, the container stands still at w = 0
+      and gravity is g(0));
     - ``shaking_steps``: the steps on the shaking clock at the coming force evaluation;
     - ``wall_lo``, ``wall_hi``: the lower and upper corners of the container [m] and
-      ``wall_velocity`` its velocity (0, 0, w') [m/s], at that force evaluation.
+      ``wall_velocity`` its velocity w' e_axis [m/s], ``g`` the gravitational acceleration
+      [m/s^2] (vec3 each), at that force evaluation.
+
+    ``motion``: the :class:`~taichigran.engine.container.ContainerMotion`; ``gravity``: the
+    :class:`~taichigran.engine.gravity.GravitySchedule`.
     """
 
-    def __init__(self, n, box, state, nlist, motion):
+    def __init__(self, n, box, state, nlist, motion, gravity):
         self.n = n
         self.box = box
         self.state = state
         self.nlist = nlist
         self.motion = motion
+        self.gravity = gravity
         self.prm = ForceParameters.field(shape=())
+        self.g = ti.Vector.field(3, ti.f64, shape=())
         self.wall_lo = ti.Vector.field(3, ti.f64, shape=())
         self.wall_hi = ti.Vector.field(3, ti.f64, shape=())
         self.wall_velocity = ti.Vector.field(3, ti.f64, shape=())
@@ -50,30 +57,44 @@ class StepOperations:
 
     def reset(self) -> None:
         """Zero the container state (a pooled engine taken over by a new Simulation)."""
-        for f in (self.wall_lo, self.wall_hi, self.wall_velocity, self.shaking_steps):
+        for f in (self.wall_lo, self.wall_hi, self.wall_velocity, self.g, self.shaking_steps):
             f.fill(0)
 
     # ---- the container ----------------------------------------------------------------------
     @ti.func
-    def container(self, steps):
-        """Wall corners lo, hi [m] and the container velocity [m/s] (vec3 each) after `steps`
-        steps on the shaking clock: lo = (0, 0, w), hi = (Lx, Ly, H + w), v = (0, 0, w'),
-        w = w(steps dt) (0 before shaking)."""
-        w = 0.0
-        wv = 0.0
+    def shaking_time(self, steps):
+        """t = steps dt [s] on the shaking clock (0 before shaking)."""
+        t = 0.0
         if self.shaking[None] > 0:
             t = ti.cast(steps, ti.f64) * self.dt[None]
-            w = self.motion.offset(t)
-            wv = self.motion.velocity(t)
-        return vec3(0.0, 0.0, w), vec3(self.box[0], self.box[1], self.lid_height[None] + w), vec3(0.0, 0.0, wv)
+        return t
+
+    @ti.func
+    def container(self, steps):
+        """Wall corners lo, hi [m] and the container velocity [m/s] (vec3 each) after `steps`
+        steps on the shaking clock: lo = u, hi = (Lx, Ly, H) + u, v = w' e_axis, with the
+        displacement u = w e_axis, w = w(steps dt) (0 before shaking)."""
+        u = vec3(0.0)
+        v = vec3(0.0)
+        if self.shaking[None] > 0:
+            t = self.shaking_time(steps)
+            u[ti.static(self.motion.axis)] = self.motion.offset(t)
+            v[ti.static(self.motion.axis)] = self.motion.velocity(t)
+        return u, vec3(self.box[0], self.box[1], self.lid_height[None]) + u, v
+
+    @ti.func
+    def gravity_at(self, steps):
+        """g [m/s^2] (vec3) after `steps` steps on the shaking clock (g(0) before shaking)."""
+        return self.gravity.acceleration(self.shaking_time(steps))
 
     @ti.func
     def advance_clock(self, advance):
-        """Shaking clock and wall positions/velocity at the time of the coming force evaluation;
-        the rows to rebuild (all, when a rebuild was requested)."""
+        """Shaking clock, wall positions/velocity and gravity at the time of the coming force
+        evaluation; the rows to rebuild (all, when a rebuild was requested)."""
         if advance and self.shaking[None] > 0:
             self.shaking_steps[None] += 1
         self.wall_lo[None], self.wall_hi[None], self.wall_velocity[None] = self.container(self.shaking_steps[None])
+        self.g[None] = self.gravity_at(self.shaking_steps[None])
         self.nlist.flags[ROWS_TO_REBUILD] = self.n if self.nlist.flags[REBUILD_REQUESTED] else 0
 
     # ---- the neighbour list -----------------------------------------------------------------
@@ -89,14 +110,14 @@ class StepOperations:
         for i in range(self.nlist.flags[ROWS_TO_REBUILD]):
             self.nlist.find_mirrors(i)
         if self.nlist.flags[REBUILD_REQUESTED]:
-            self.finish_rebuild(self.wall_lo[None][2])
+            self.finish_rebuild(self.wall_lo[None])
 
     @ti.func
-    def finish_rebuild(self, offset):
-        """Close a rebuild; offset: the container's z offset [m] now."""
+    def finish_rebuild(self, displacement):
+        """Close a rebuild; displacement: the container's (vec3) [m] now."""
         self.nlist.flags[REBUILD_REQUESTED] = 0
         self.nlist.flags[REBUILDS] = self.nlist.flags[REBUILDS] + 1
-        self.nlist.ref_offset[0] = offset
+        self.nlist.ref_offset[0] = displacement
 
     # ---- per particle -------------------------------------------------------------------------
     @ti.func
@@ -110,14 +131,14 @@ class StepOperations:
         half_kick(self.state, i)
 
     @ti.func
-    def kick_drift_particle(self, i, finish_previous, offset):
+    def kick_drift_particle(self, i, finish_previous, displacement):
         """(The previous step's final half kick,) half kick and drift x += dt v of particle i;
-        offset: the container's z offset [m] now. Returns 1 when it moved too far for the list."""
+        displacement: the container's (vec3) [m] now. Returns 1 when it moved too far for the list."""
         if finish_previous:
             half_kick(self.state, i)
         half_kick(self.state, i)
         drift(self.state, i, self.dt[None])
-        return self.nlist.moved_too_far(self.state, i, offset)
+        return self.nlist.moved_too_far(self.state, i, displacement)
 
     @ti.func
     def owned_forces_particle(self, i, update_history, pt: ti.template()):
@@ -125,20 +146,20 @@ class StepOperations:
         owned_pair_forces(self.state, self.nlist, self.prm[None], i, self.dt[None], update_history, pt)
 
     @ti.func
-    def complete_force_particle(self, i, lo, hi, v_wall, update_history, pt: ti.template(), wt: ti.template()):
-        """Sweep 2 of particle i: the pushed pair forces, gravity, the walls at lo, hi [m] moving
-        at v_wall [m/s] (wt: wall friction on)."""
-        complete_force(self.state, self.nlist, self.prm[None], i, lo, hi, v_wall, self.dt[None],
+    def complete_force_particle(self, i, lo, hi, v_wall, g, update_history, pt: ti.template(), wt: ti.template()):
+        """Sweep 2 of particle i: the pushed pair forces, gravity g [m/s^2], the walls at lo, hi
+        [m] moving at v_wall [m/s] (wt: wall friction on)."""
+        complete_force(self.state, self.nlist, self.prm[None], i, lo, hi, v_wall, g, self.dt[None],
                        update_history, pt, wt)
 
     @ti.func
-    def finish_particle(self, i, lo, hi, v_wall, last, pt: ti.template(), wt: ti.template()):
+    def finish_particle(self, i, lo, hi, v_wall, g, last, pt: ti.template(), wt: ti.template()):
         """Sweep 2 of particle i, then the final half kick (last step) or the kicks and drift of
         the next step; returns 1 when it moved too far for the list."""
-        self.complete_force_particle(i, lo, hi, v_wall, 1, pt, wt)
+        self.complete_force_particle(i, lo, hi, v_wall, g, 1, pt, wt)
         moved = 0
         if last:
             self.final_kick_particle(i)
         else:
-            moved = self.kick_drift_particle(i, 1, lo[2])
+            moved = self.kick_drift_particle(i, 1, lo)
         return moved

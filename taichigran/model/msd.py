@@ -62,12 +62,16 @@ def translational_sq(x_ref, x) -> np.ndarray:
     return np.sum(dx * dx, axis=-1)
 
 
-def container_frame_sq(x_ref, x, offset_ref, offset) -> np.ndarray:
+def container_frame_sq(x_ref, x, offset_ref, offset, vector: bool = False) -> np.ndarray:
     """|x - x_ref|^2 [m^2] in the container frame: the change of the container offset w [m]
-    (a scalar or (...) over the leading axes of (..., N, 3) positions) subtracted from dz."""
+    (a scalar or (...) over the leading axes of (..., N, 3) positions) subtracted from dz, or
+    with ``vector``, the change of its displacement (3,) or (..., 3) [m] subtracted from dx."""
     dx = x - x_ref
-    dz = dx[..., 2] - (np.asarray(offset, dtype=np.float64) - np.asarray(offset_ref, dtype=np.float64))[..., None]
-    return dx[..., 0] ** 2 + dx[..., 1] ** 2 + dz**2
+    du = np.asarray(offset, dtype=np.float64) - np.asarray(offset_ref, dtype=np.float64)
+    if not vector:
+        du = np.stack([np.zeros_like(du), np.zeros_like(du), du], axis=-1)
+    d = [dx[..., k] - du[..., k][..., None] for k in range(3)]  # x - 0.0 = x: the z-only case bitwise
+    return d[0] ** 2 + d[1] ** 2 + d[2] ** 2
 
 
 def rotational_sq(radius, abs_integral_ref, abs_integral) -> np.ndarray:
@@ -106,12 +110,20 @@ def squared_displacements(ref: dict, state: dict, radius, body_point_radius: flo
     big_r = radius if body_point_radius <= 0 else body_point_radius
     return {
         "translational": translational_sq(ref["position"], state["position"]),
-        "translational_container": container_frame_sq(
-            ref["position"], state["position"], ref["container_offset"], state["container_offset"]),
+        "translational_container": container_frame(ref, state),
         "rotational": rotational_sq(radius, ref["omega_abs_integral"], state["omega_abs_integral"]),
         "rotational_vector": rotational_vector_sq(radius, ref["omega_integral"], state["omega_integral"]),
         "body_point": body_point_sq(big_r, ref["orientation"], state["orientation"]),
     }
+
+
+def container_frame(ref: dict, state: dict) -> np.ndarray:
+    """:func:`container_frame_sq` between two states: with the displacement vectors
+    ``container_offset_vector`` (3,) [m] where both hold one, else the z offsets ``container_offset``."""
+    if "container_offset_vector" in ref and "container_offset_vector" in state:
+        return container_frame_sq(ref["position"], state["position"], ref["container_offset_vector"],
+                                  state["container_offset_vector"], vector=True)
+    return container_frame_sq(ref["position"], state["position"], ref["container_offset"], state["container_offset"])
 
 
 # ---- the result type ------------------------------------------------------------------------------

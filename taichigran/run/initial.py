@@ -6,9 +6,10 @@ a LAMMPS data or dump file (:mod:`taichigran.run.initial_lammps`).
 definition, computed from the stored positions) reaches it; 0 picks the last stored state. The
 new run then applies its own config (contact parameters, friction, shaking) from shaking time 0.
 
-The state is carried over in the container frame: z is shifted by the source container offset
-w(t_src), and the container velocity is replaced by the new container's, v_z -> v_z - w'(t_src) +
-w'_new(0), so the packing keeps its place and its motion relative to the walls. Orientations,
+The state is carried over in the container frame: positions are shifted by the source
+container's displacement u(t_src) (its lower corner), and the container velocity is replaced by
+the new container's, v -> v - u'(t_src) + u'_new(0), so the packing keeps its place and its
+motion relative to the walls. Orientations,
 angular velocities and radii are kept; contact histories start empty (as with LAMMPS
 ``read_data``).
 """
@@ -72,8 +73,10 @@ def resolve_source(path: str) -> tuple[str, str]:
                      f"(nor a LAMMPS data or dump file)")
 
 
-def load_initial_state(cfg: Config) -> InitialState:
-    """Read the state ``cfg.initial`` asks for and put it into the frame of the new container.
+def load_initial_state(cfg: Config, motion=None) -> InitialState:
+    """Read the state ``cfg.initial`` asks for and put it into the frame of the new container
+    (``motion``: its :class:`~taichigran.engine.container.ContainerMotion`; default the
+    sinusoid of cfg.shaking).
     InputError for an unreadable source, a packing fraction never reached, a particle count that
     differs from particles.count, or particles outside the new box."""
     from ..analysis.packing import packing_fraction_centers
@@ -99,7 +102,7 @@ def load_initial_state(cfg: Config) -> InitialState:
                 i = tr.n_frames - 1
             fr = tr.frame(i)
             src_cfg = tr.config()
-            w_src = float(fr.box_offset[2])
+            w_src = np.asarray(fr.box_offset, dtype=np.float64)
             wv_src = _container_velocity(tr, fr.step, src_cfg, fr.time)
             state = dict(position=fr.position, velocity=fr.velocity, angular_velocity=fr.angular_velocity,
                          orientation=fr.orientation, radius=tr.radius)
@@ -113,8 +116,8 @@ def load_initial_state(cfg: Config) -> InitialState:
         phi = packing_fraction_centers(s["position"], s["radius"])
         if target > 0 and phi < target:
             raise InputError(f"initial.from = {path}: the checkpoint's packing fraction {phi:.4f} is below {target:g}")
-        w_src = float(s.get("container_offset", 0.0))
-        wv_src = float(s.get("container_velocity", 0.0))
+        w_src = _vector(s, "container_offset")
+        wv_src = _vector(s, "container_velocity")
         t_src = float(s.get("shaking_time", 0.0))
         state = {k: s[k] for k in ("position", "velocity", "angular_velocity", "orientation", "radius")}
         where = f"the checkpoint {path} (t = {t_src:.6g} s)"
@@ -128,10 +131,14 @@ def load_initial_state(cfg: Config) -> InitialState:
         raise InputError(f"initial.from has {n} particles but particles.count = {cfg.particles.count}")
     pos = np.array(state["position"], dtype=np.float64)
     vel = np.array(state["velocity"], dtype=np.float64)
-    pos[:, 2] -= w_src
-    sh = cfg.shaking
-    wv_new = shaking.velocity(sh.amplitude, sh.frequency, sh.phase, 0.0)
-    vel[:, 2] += wv_new - wv_src
+    pos -= _as_vector(w_src)
+    wv_new = np.zeros(3)
+    if motion is not None:
+        wv_new[motion.axis] = motion.velocity_py(0.0)
+    else:
+        sh = cfg.shaking
+        wv_new[2] = shaking.velocity(sh.amplitude, sh.frequency, sh.phase, 0.0)
+    vel += wv_new - _as_vector(wv_src)
     box = np.asarray(cfg.box.size, dtype=np.float64)
     outside = np.nonzero(np.any((pos < 0) | (pos > box[None, :]), axis=1))[0]
     if outside.size:
@@ -147,14 +154,35 @@ def load_initial_state(cfg: Config) -> InitialState:
     )
 
 
-def _container_velocity(tr, step: int, src_cfg: Config, t: float) -> float:
-    """w'(t) of the source run at a frame: the stored observable at that step, else from its config."""
+def _as_vector(u) -> np.ndarray:
+    """A container displacement or velocity as (3,): a scalar is the z component."""
+    u = np.asarray(u, dtype=np.float64)
+    return u if u.shape == (3,) else np.array([0.0, 0.0, float(u)])
+
+
+def _vector(state: dict, name: str) -> np.ndarray:
+    """state[name + "_vector"] (3,), else state[name] along z (checkpoints of older versions)."""
+    if f"{name}_vector" in state:
+        return np.asarray(state[f"{name}_vector"], dtype=np.float64)
+    return _as_vector(state.get(name, 0.0))
+
+
+def _container_velocity(tr, step: int, src_cfg: Config, t: float) -> np.ndarray:
+    """u'(t) (3,) [m/s] of the source run at a frame: from its config's law for a built-in motion
+    that is not vertical, else the stored z observable at that step, else the law's (0 for a
+    user class without the observable)."""
+    law = src_cfg.shaking.law()
+    if law is not None and law.axis != 2:
+        v = np.zeros(3)
+        v[law.axis] = law.velocity(t)
+        return v
     try:
         s = tr.observable("container_velocity")
         hit = np.nonzero(s.step == step)[0]
         if hit.size:
-            return float(s.value[hit[0]])
+            return _as_vector(float(s.value[hit[0]]))
     except InputError:
         pass
-    sh = src_cfg.shaking
-    return shaking.velocity(sh.amplitude, sh.frequency, sh.phase, t)
+    if law is None:
+        return np.zeros(3)
+    return _as_vector(law.velocity(t))

@@ -130,6 +130,8 @@ class MSDAccumulator:
         """The reference data kept at a waiting time (copies of the state arrays)."""
         ref = {k: np.array(state[k], dtype=np.float64, copy=True) for k in _REF_KEYS}
         ref["container_offset"] = float(state["container_offset"])
+        if "container_offset_vector" in state:
+            ref["container_offset_vector"] = np.array(state["container_offset_vector"], dtype=np.float64)
         return ref
 
     def update(self, step: int, state: dict) -> dict:
@@ -194,4 +196,6 @@ class MSDAccumulator:
             w = int(w)
             ref = {k: np.array(d[f"refs/{w}/{k}"], dtype=np.float64) for k in _REF_KEYS}
             ref["container_offset"] = float(d[f"refs/{w}/container_offset"])
+            if f"refs/{w}/container_offset_vector" in d:  # absent in checkpoints of older versions
+                ref["container_offset_vector"] = np.array(d[f"refs/{w}/container_offset_vector"], dtype=np.float64)
             self._refs[w] = ref

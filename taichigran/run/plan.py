@@ -175,7 +175,7 @@ def insertion_height_estimate(cfg: Config) -> float:
 def settle_estimate(cfg: Config) -> float:
     """A guess of the settling time [s]: 3.5 free-fall times of the insertion height plus
     0.02 s of relaxation, at most settle.max_time."""
-    g = abs(cfg.gravity.g)
+    g = cfg.gravity.reference
     if g == 0:
         return cfg.settle.max_time
     t_fall = math.sqrt(2.0 * insertion_height_estimate(cfg) / g)

@@ -39,6 +39,7 @@ from ..errors import ExitCode, InputError, SimulationError
 from .directory import RunDirectoryLock, check_output_dir, load_run_config, prepare_output_dir
 from .plan import Plan, record_throughput
 from .progress import Progress, RunLog
+from ..model.shaking import describe as describe_motion
 
 
 
@@ -105,16 +106,20 @@ class Run:
             cfg = cfg.replace({"initial.from": os.path.abspath(os.path.expanduser(cfg.initial.source))})
         plan = Plan.from_config(cfg)
         stability.check_time_step(cfg)
-        initial = None
-        if cfg.initial.source:
-            from .initial import load_initial_state
-
-            initial = load_initial_state(cfg)
-        check_output_dir(directory, overwrite)
         from ..engine.simulation import Simulation
 
-        sim = Simulation(cfg)  # checks dt against the drawn particle sizes
-        lock = prepare_output_dir(directory, overwrite)
+        sim = Simulation(cfg)  # checks dt against the drawn particle sizes, loads the motion and gravity
+        initial = None
+        try:
+            if cfg.initial.source:
+                from .initial import load_initial_state
+
+                initial = load_initial_state(cfg, sim.motion)
+            check_output_dir(directory, overwrite)
+            lock = prepare_output_dir(directory, overwrite)
+        except BaseException:
+            sim.close()
+            raise
         try:
             with open(os.path.join(directory, "config.toml"), "w", encoding="utf-8") as fh:
                 fh.write(cfg.to_toml())
@@ -156,6 +161,7 @@ class Run:
             )
         ck = load_checkpoint(os.path.join(directory, "checkpoint.h5"))
         cfg = config_from_toml(ck.config_toml, "the checkpoint's config")
+        cfg.base_dir = str(ck.run.get("base_dir", ""))  # where the preset's user code was found
         plan = Plan.from_config(cfg)
         if not os.path.exists(os.path.join(directory, "trajectory.h5")):
             raise InputError(f"{directory} has a checkpoint but no trajectory.h5")
@@ -269,8 +275,8 @@ class Run:
         limit = sim.stability_limit()
         self.log(f"taichigran {__version__}: N = {sim.n}, dt = {plan.dt:g} s (stability limit {limit:.3g} s, "
                  f"pair contact time {stability.contact_time(cfg):.3g} s), shaking {cfg.shaking.duration:g} s = "
-                 f"{plan.shake_steps} steps, A = {cfg.shaking.amplitude:g} m, f = {cfg.shaking.frequency:g} Hz "
-                 f"(Gamma = {cfg.gamma:.3g}), xmu = {cfg.contact.xmu:g} / wall {cfg.wall.xmu:g}")
+                 f"{plan.shake_steps} steps, {describe_motion(cfg.shaking, sim.gamma)}, "
+                 f"xmu = {cfg.contact.xmu:g} / wall {cfg.wall.xmu:g}")
         for note in plan.notes:
             self.log(f"note: {note}")
         self.log(f"output: {self.directory}")
@@ -397,7 +403,7 @@ class Run:
             state={k: (np.asarray(v) if isinstance(v, np.ndarray) else v) for k, v in state.items()},
             run={"phase": "done" if complete else "shake", "shake_step": int(sim.shaking_steps),
                  "engine_step": int(sim.step_count), "complete": bool(complete), "wall_time": float(wall),
-                 "version": __version__},
+                 "version": __version__, "base_dir": self.cfg.base_dir},
             msd=self.msd.state_dict() if self.msd is not None else None,
             writers={"frames": self.writer.frames_written, "observables": self.writer.observables_written},
             config_toml=self.cfg.to_toml(),
