@@ -19,6 +19,7 @@ import taichi as ti
 from taichigran import Simulation
 from taichigran.config import Config
 from taichigran.engine.container import ContainerMotion
+from taichigran.engine.runtime import init_taichi
 
 
 @ti.data_oriented
@@ -63,6 +64,7 @@ def main():
         "particles.count": 100, "box.size": [9e-4, 9e-4, 9e-4], "run.dt": 1e-6, "settle.max_time": 0.3,
         "shaking.amplitude": 3e-5, "shaking.frequency": 100.0,
     })
+    init_taichi(cfg.run.arch, cfg.run.threads)  # before the motion creates its field
     sim = Simulation(cfg, motion=SwellingSideShake(swell_time=0.02))
     sim.insert_particles()
     print(f"settled after {sim.settle():.3f} s")

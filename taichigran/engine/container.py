@@ -27,7 +27,9 @@ class ContainerMotion(abc.ABC):
     A subclass is decorated ``@ti.data_oriented`` and implements ``offset`` and ``velocity`` as
     ``@ti.func`` (read in every step, at the time of the force evaluation) and their Python
     twins ``offset_py``, ``velocity_py`` (for the outputs: ``get_state``, the observables). It
-    may hold Taichi fields; the engine compiles its kernels for one motion object.
+    may hold Taichi fields (created after Taichi is initialized: a motion built before its
+    Simulation needs :func:`taichigran.engine.runtime.init_taichi` first); the engine compiles
+    its kernels for one motion object.
 
     ``axis``: the axis the container moves along (0 = x, 1 = y, 2 = z, the default; a class
     attribute, read when the kernels are compiled); offset and velocity are the displacement and

@@ -101,7 +101,7 @@ class Simulation:
         lo = tuple(0.0 - m for m in margins)
         top = max(self.lid_height, float(self.box[2]))
         hi = (float(self.box[0]) + margins[0], float(self.box[1]) + margins[1], top + margins[2])
-        grid = dict(lo=tuple(lo), hi=tuple(hi), cutoff=cutoff, skin=skin, capacity=list_capacity(r_min, r_max, skin))
+        grid = dict(lo=lo, hi=hi, cutoff=cutoff, skin=skin, capacity=list_capacity(r_min, r_max, skin))
         self._engine = pool.acquire(self.n, tuple(self.box), grid, motion, gravity)
         e = self._engine
         self.state, self.nlist, self.motion, self.gravity = e.state, e.nlist, e.motion, e.gravity

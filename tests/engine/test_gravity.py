@@ -75,10 +75,12 @@ def test_gravity_switched_to_zero_lifts_a_resting_layer_at_its_contact_rebound_s
     sim = Simulation(cfg)
     sim.start_shaking()
     sim.set_state(position=np.array([[x, y, r - depth] for x, y in xy]))
-    sim.step(2000)
+    sim.step(1999)
     resting = sim.get_state()
-    assert np.abs(resting["velocity"]).max() < 1e-9  # at rest under g: the spring holds the weight
-    np.testing.assert_array_equal(sim.gravity_now(), [0.0, 0.0, 0.0])  # the schedule's step at t_s
+    assert np.abs(resting["velocity"]).max() < 1e-12  # at rest under g: the spring holds the weight
+    np.testing.assert_array_equal(sim.gravity_now(), [0.0, 0.0, -g])
+    sim.step(1)  # its forces are those of t_s: no gravity
+    np.testing.assert_array_equal(sim.gravity_now(), [0.0, 0.0, 0.0])
     sim.step(4000)  # 40 us: longer than the release (a quarter period, ~8 us)
     s = sim.get_state()
     expected = _rebound_speed(cfg.wall.kn, cfg.wall.gamma_n, m, depth)
