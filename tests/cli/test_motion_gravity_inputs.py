@@ -62,3 +62,23 @@ def test_bad_motion_and_gravity_exit_2_with_one_line(tmp_path, capsys, command, 
     assert message in err
     assert len(err.strip().splitlines()) == 1 and "Traceback" not in err
     assert not (tmp_path / "out").exists()
+
+
+def test_the_motion_and_gravity_keys_round_trip_and_the_default_config_reads_as_before():
+    import os
+
+    from taichigran.config import Config, config_from_toml, load_preset
+
+    examples = os.path.join(os.path.dirname(__file__), "..", "..", "apps", "examples")
+    for name in ("taps.toml", "two_frequency.toml", "microgravity.toml", "parabolic_flight.toml"):
+        cfg = load_preset(os.path.join(examples, name))
+        assert cfg.base_dir == os.path.dirname(os.path.abspath(os.path.join(examples, name)))
+        again = config_from_toml(cfg.to_toml(), name)
+        assert again == cfg and again.to_dict() == cfg.to_dict()
+    taps = load_preset(os.path.join(examples, "taps.toml"))
+    assert "frequency" not in taps.to_dict()["shaking"] and taps.gamma is None
+    flight = load_preset(os.path.join(examples, "parabolic_flight.toml"))
+    assert flight.gravity.reference == 9.81 and "g" not in flight.to_dict()["gravity"]
+    text = Config().to_toml()  # the paper's sine and constant g write the keys they always wrote
+    assert "kind" not in text and "schedule" not in text and "amplitude2" not in text
+    assert Config().gamma == pytest.approx(1.2072, abs=1e-4)
