@@ -5,9 +5,12 @@ Keys: ``state/<field>`` (the :mod:`~taichigran.engine.state` arrays and ``state/
 ``neighbors/<array>`` (:meth:`NeighborList.to_numpy
 <taichigran.engine.neighbors.NeighborList.to_numpy>`), the clocks (step_count, shaking_steps,
 shaking, lid_height, forces_valid), the shaking and friction parameters (amplitude, frequency,
-phase, xmu, wall_xmu), n and the random generator's state (rng_state, its repr as bytes), and
-the engine's row order (:mod:`~taichigran.engine.ordering`): ``order/ids`` (the particle id of
-each row), ``order/reference_spread`` and ``order/reorders``.
+phase, xmu, wall_xmu), the container motion's and the gravity schedule's parameters
+(``motion/<name>``, ``gravity/<name>``: their ``parameters()``), n and the random generator's
+state (rng_state, its repr as bytes), and the engine's row order
+(:mod:`~taichigran.engine.ordering`): ``order/ids`` (the particle id of each row),
+``order/reference_spread`` and ``order/reorders``. A checkpoint without ``motion/`` keys
+(written before they existed) restores amplitude, frequency and phase.
 
 All per-particle arrays are in particle id order, and ``neighbors/partner`` holds ids; a pair's
 shear history is in the slot of its owner, the particle of the lower row (``order/ids``), so a
@@ -42,6 +45,8 @@ def get_checkpoint(sim) -> dict:
         xmu=sim.cfg.contact.xmu, wall_xmu=sim.cfg.wall.xmu, n=sim.n,
         rng_state=np.frombuffer(repr(sim._rng.bit_generator.state).encode(), dtype=np.uint8),
     )
+    ck.update({f"motion/{k}": float(v) for k, v in sim.motion.parameters().items()})
+    ck.update({f"gravity/{k}": np.asarray(v) for k, v in sim.gravity.parameters().items()})
     return ck
 
 
@@ -69,7 +74,13 @@ def set_checkpoint(sim, ck: dict) -> None:
     sim._restore_clocks(step_count=int(ck["step_count"]), shaking_steps=int(ck["shaking_steps"]),
                         shaking=bool(int(ck["shaking"])), lid_height=float(ck["lid_height"]),
                         forces_valid=bool(int(ck["forces_valid"])))
-    sim.set_shaking(float(ck["amplitude"]), float(ck["frequency"]), float(ck["phase"]))
+    motion = {k.split("/", 1)[1]: float(v) for k, v in ck.items() if k.startswith("motion/")}
+    if not motion:
+        motion = {k: float(ck[k]) for k in ("amplitude", "frequency", "phase")}
+    sim.set_shaking(**motion)
+    gravity = {k.split("/", 1)[1]: np.asarray(v) for k, v in ck.items() if k.startswith("gravity/")}
+    if gravity:
+        sim.gravity.set_parameters(**gravity)
     sim.set_friction(float(ck["xmu"]), float(ck["wall_xmu"]))
     sim._rng.bit_generator.state = ast.literal_eval(bytes(np.asarray(ck["rng_state"], dtype=np.uint8)).decode())
     if not in_order and sim._keeps_order():
