@@ -51,13 +51,14 @@ def draw_figures(wanted, results, ensembles, out_dir, lindemann, lag_used, fit_w
     names = [name for name in FIGURES if name in wanted]
     for name in (names if track is None else track(names, "figures")):
         _draw(name, written, skipped, stem, results, ensembles, with_msd, lindemann, lag_used, fit_window, dws_model,
-              field_frames, field_bins, notes, experiment, field_steps)
+              field_frames, field_bins, notes, experiment, field_steps, set(wanted) != set(FIGURES))
     return written, skipped
 
 
 def _draw(name, written, skipped, stem, results, ensembles, with_msd, lindemann, lag_used, fit_window, dws_model,
-          field_frames, field_bins, notes, experiment, field_steps) -> None:
-    """Draw the figure ``name`` into ``written`` (or say in ``skipped`` why not)."""
+          field_frames, field_bins, notes, experiment, field_steps, by_name) -> None:
+    """Draw the figure ``name`` into ``written`` (or say in ``skipped`` why not; by_name: the
+    figures were asked for by name, not as "all")."""
     if name == "phi":
         entries = [fg.PhiEntry(label=r.label, index=r.index, n_runs=len(r.ensemble.runs), time=r.phi.time,
                                mean=r.phi.mean, error=r.phi.error)
@@ -131,7 +132,7 @@ def _draw(name, written, skipped, stem, results, ensembles, with_msd, lindemann,
         entries = entries_of(ensembles)
         if entries:
             written["observables"] = figure_observables(entries, stem("observables"))
-        elif set(wanted) != set(FIGURES):  # asked for by name
+        elif by_name:
             skipped["observables"] = "no user observables in the runs (a preset's [hooks.NAME] observable)"
 
 

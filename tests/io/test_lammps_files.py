@@ -146,3 +146,15 @@ def test_lammps_loads_without_ld_library_path():
     assert out.returncode == 0, out.stderr
     available, version = out.stdout.split()
     assert available == "True" and int(version) >= 20230208
+
+
+@pytest.mark.parametrize("override", [
+    {"shaking.kind": "taps", "shaking.tap_duration": 1e-3, "shaking.tap_period": 1e-2},
+    {"shaking.kind": "horizontal"},
+    {"gravity.schedule": "piecewise", "gravity.times": [0.0, 0.01], "gravity.values": [9.81, 0.0]},
+])
+def test_no_lammps_input_for_physics_it_does_not_have(override):
+    from taichigran.config import Config
+
+    with pytest.raises(InputError, match="sinusoidal shaking along z, a constant g"):
+        lmp_io.input_script(Config().replace(override), "bed.data", 10)

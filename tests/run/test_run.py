@@ -1,7 +1,6 @@
 """Preset-driven runs on tiny systems: resume == uninterrupted bitwise, on-the-fly MSD == MSD from
 stored frames, initial.from, blow-ups."""
 
-import h5py
 import numpy as np
 import pytest
 
@@ -13,6 +12,7 @@ from taichigran.run.directory import RunDirectoryLock
 from taichigran.run.runner import Run
 
 from support.quaternions import rotation_matrix
+from support.run_cases import h5_tree
 
 
 def tiny(**over) -> Config:
@@ -25,18 +25,6 @@ def tiny(**over) -> Config:
     }
     base.update(over)
     return Config().replace(base)
-
-
-def h5_tree(path) -> dict:
-    out = {}
-
-    def visit(name, obj):
-        if isinstance(obj, h5py.Dataset):
-            out[name] = obj[...]
-
-    with h5py.File(path, "r") as f:
-        f.visititems(visit)
-    return out
 
 
 def assert_same_trajectory(a, b):

@@ -13,7 +13,8 @@ from taichigran.config import Config
 L = 8e-4  # [m] the container's edge
 
 
-def _tree(path) -> dict:
+def h5_tree(path) -> dict:
+    """Every dataset of an HDF5 file: name -> array."""
     out = {}
 
     def visit(name, obj):
@@ -62,5 +63,5 @@ def lammps_shuffled_run(folder, monkeypatch, policy) -> dict:
         Run.create(cfg.replace({"initial.from": str(folder / "bed.data")}), folder / "run", quiet=True).execute()
     finally:
         monkeypatch.undo()
-    return {"trajectory": _tree(folder / "run" / "trajectory.h5"), "input_position": position,
+    return {"trajectory": h5_tree(folder / "run" / "trajectory.h5"), "input_position": position,
             "reorders": sum(s.reorders for s in made)}

@@ -87,6 +87,10 @@ def _script_parts(cfg, data_file, nsteps, *, shaking=True, shaking_time=0.0, thr
         raise InputError(f"unknown LAMMPS suffix {suffix!r} (use None or 'omp')")
     if int(threads) < 1:
         raise InputError(f"LAMMPS threads must be >= 1, got {threads}")
+    if cfg.shaking.kind != "sine" or cfg.gravity.schedule != "constant" or cfg.hooks:
+        raise InputError(f"a LAMMPS input exists for the sinusoidal shaking along z, a constant g and no "
+                         f"hooks only (this config: shaking.kind = {cfg.shaking.kind!r}, gravity.schedule = "
+                         f"{cfg.gravity.schedule!r}{', hooks ' + ', '.join(cfg.hooks) if cfg.hooks else ''})")
     head = [
         "# taichigran model (MODEL.md sections 2-4) as LAMMPS commands",
         "units si",
