@@ -14,9 +14,10 @@ P          screenshot (PNG)           Esc    quit
 arrows     orbit the camera           + / -  zoom; left-drag in the view also orbits
 =========  ==================================================================
 
-The panel has sliders for the shaking amplitude and frequency and the pair and wall friction
-(applied live; a friction the time step cannot resolve is refused, with the reason shown), and
-shows t, phi (centres' bounding box, the paper's definition), Gamma and the speed. Below it,
+The panel has sliders for the shaking amplitude and frequency (those of them the container motion
+has: ``taps`` has no frequency) and the pair and wall friction (applied live; a friction the time
+step cannot resolve is refused, with the reason shown), and shows t, phi (centres' bounding box,
+the paper's definition), Gamma (where the motion defines one) and the speed. Below it,
 live plots (:mod:`taichigran.app.plots`) of phi(t), the paper's definition beside the
 box-independent bulk one, and of the kinetic energy; the "presets" window rebuilds the
 simulation from any bundled preset (its particles, box and parameters; the device settings of
@@ -38,7 +39,6 @@ import numpy as np
 from ..engine import protocol
 from ..errors import InputError, SimulationError
 from ..model.box import Box
-from ..model.shaking import gamma as peak_acceleration
 from ..render.camera import fit_camera
 from ..render.colors import COLOR_MODES, color_values, colormap, value_range
 from ..render.frames import Frame
@@ -48,6 +48,9 @@ from ..run.progress import COMPILING
 CUTS = ("none", "y", "x", "z")  # cut planes at mid-box, removing the side that faces the default camera
 PANEL_WIDTH = 0.27  # fraction of the window
 PRESETS_WIDTH = 0.17  # the presets window, at the top right
+#: the motion parameters with a panel slider (where the motion has them): key -> (label, scale
+#: from the parameter's unit to the slider's, slider range in the slider's unit)
+SHAKING_SLIDERS = {"amplitude": ("A [um]", 1e6, (0.0, 60.0)), "frequency": ("f [Hz]", 1.0, (10.0, 300.0))}
 
 
 def has_display() -> bool:
@@ -132,7 +135,10 @@ class Sandbox:
         self.reference = None
         self.rate = 0.0
         c = self.cfg0
-        self.amplitude, self.frequency = c.shaking.amplitude, c.shaking.frequency
+        own = self.sim.motion.parameters()
+        #: the values of the motion's parameters that have a slider (SHAKING_SLIDERS)
+        self.shaking = {k: float(own[k]) for k in SHAKING_SLIDERS if k in own}
+        self.gamma = self.sim.gamma
         self.xmu, self.wall_xmu = c.contact.xmu, c.wall.xmu
 
     def pick_preset(self, name: str) -> None:
@@ -212,11 +218,6 @@ class Sandbox:
             self.reference = f
         return f
 
-    @property
-    def gamma(self) -> float:
-        """Gamma of the slider values."""
-        return peak_acceleration(self.amplitude, self.frequency, self.cfg0.gravity.g)
-
     # ---- actions ---------------------------------------------------------------------------------
     def key(self, key: str):
         """Act on a key press (GGUI key names)."""
@@ -255,9 +256,15 @@ class Sandbox:
         elif key == ti.ui.ESCAPE:
             self.window.running = False
 
-    def set_shaking(self, amplitude, frequency):
-        self.sim.set_shaking(amplitude=amplitude, frequency=frequency)
-        self.amplitude, self.frequency = amplitude, frequency
+    def set_shaking(self, **values):
+        """Change motion parameters live (amplitude [m], frequency [Hz]: only keys the motion has,
+        :meth:`ContainerMotion.parameters <taichigran.engine.container.ContainerMotion.parameters>`)."""
+        own = self.sim.motion.parameters()
+        values = {k: float(v) for k, v in values.items() if k in own}
+        if values:
+            self.sim.set_shaking(**values)
+            self.shaking.update({k: v for k, v in values.items() if k in self.shaking})
+            self.gamma = self.sim.gamma
 
     def set_friction(self, xmu, wall_xmu):
         try:
@@ -295,12 +302,18 @@ class Sandbox:
         with gui.sub_window("taichigran sandbox", 0.0, 0.0, PANEL_WIDTH, 0.62) as w:
             w.text(f"{self.phase}{'  (paused)' if self.paused else ''}   N = {self.sim.n}")
             w.text(f"t = {frame.time:.4f} s (shaking)   sim {self.sim.time:.4f} s")
-            w.text(f"phi = {frame.packing_fraction:.4f}   Gamma = {self.gamma:.3f}")
+            gamma = "no Gamma" if self.gamma is None else f"Gamma = {self.gamma:.3f}"
+            w.text(f"phi = {frame.packing_fraction:.4f}   {gamma}")
             w.text(f"{self.steps} steps/redraw, {self.rate:,.0f} steps/s")
-            amplitude = w.slider_float("A [um]", self.amplitude * 1e6, 0.0, 60.0) * 1e-6
-            frequency = w.slider_float("f [Hz]", self.frequency, 10.0, 300.0)
-            if (amplitude, frequency) != (self.amplitude, self.frequency):
-                self.set_shaking(amplitude, frequency)
+            moved = {}
+            for key, value in self.shaking.items():
+                label, scale, (lo, hi) = SHAKING_SLIDERS[key]
+                shown = float(np.float32(value * scale))  # the slider holds a float32: unmoved, it returns this
+                new = w.slider_float(label, shown, lo, hi)
+                if new != shown:
+                    moved[key] = new / scale
+            if moved:
+                self.set_shaking(**moved)
             xmu = w.slider_float("friction", self.xmu, 0.0, 0.5)
             wall_xmu = w.slider_float("wall friction", self.wall_xmu, 0.0, 0.5)
             if (xmu, wall_xmu) != (self.xmu, self.wall_xmu):

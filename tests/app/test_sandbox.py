@@ -3,6 +3,7 @@ mode, quit) and its presets window, draws its live plots, keeps imgui.ini out of
 directory; without a display it says so. Headless: the plot buffers hold phi and the kinetic
 energy of each update, and picking a preset rebuilds the simulation from it."""
 
+import contextlib
 import os
 import queue
 import shutil
@@ -130,12 +131,13 @@ def test_sandbox_without_display_points_to_render(tmp_path):
     assert len(err) == 1 and "no display" in err[0] and "taichigran render" in err[0]
 
 
-def _small_sandbox(**kw):
+def _small_sandbox(overrides=None, **kw):
     from taichigran.app.plots import LivePlots
     from taichigran.app.sandbox import Sandbox
     from taichigran.config import load_preset
 
-    cfg = load_preset(PRESET, overrides={"particles.count": 120, "box.size": [0.0012, 0.0012, 0.0012]})
+    cfg = load_preset(PRESET, overrides={"particles.count": 120, "box.size": [0.0012, 0.0012, 0.0012],
+                                         **(overrides or {})})
     sandbox = Sandbox(cfg, steps_per_frame=300, log=lambda text: None, name="small",
                       plots=LivePlots(capacity=50, phi_cost_share=0.0), **kw)
     sandbox.reset()
@@ -194,3 +196,63 @@ def test_picking_a_preset_rebuilds_the_simulation_from_it():
         np.testing.assert_allclose(sandbox.camera.target[:2], np.asarray(quick.box.size[:2]) / 2, rtol=0.2)
     finally:
         sandbox.sim.close()
+
+
+class _PanelGui:
+    """Stands in for the GGUI window and its gui: records the sliders drawn; a slider returns the
+    value set in ``moves`` (label -> value), else the value it was given as a float32 (as imgui does)."""
+
+    def __init__(self, moves=None):
+        self.moves, self.sliders = dict(moves or {}), []
+
+    @contextlib.contextmanager
+    def sub_window(self, name, x, y, w, h):
+        yield self
+
+    def slider_float(self, label, value, lo, hi):
+        self.sliders.append(label)
+        return self.moves.get(label, float(np.float32(value)))
+
+    def text(self, text, color=None):
+        pass
+
+    def button(self, label):
+        return False
+
+    def get_window_shape(self):
+        return (1280, 800)
+
+
+def _draw_panel(sandbox, moves=None):
+    gui = _PanelGui(moves)
+    sandbox.window = gui
+    sandbox.panel(gui, sandbox.frame())
+    return gui
+
+
+TAPS = {"shaking.kind": "taps", "shaking.amplitude": 3e-5, "shaking.tap_duration": 2e-3, "shaking.tap_period": 1e-2}
+
+
+def test_the_shaking_sliders_are_those_of_the_motion_and_send_only_its_keys():
+    taps = _small_sandbox(overrides=TAPS)
+    try:
+        before = taps.sim.motion.parameters()
+        assert "frequency" not in before and taps.gamma is None
+        gui = _draw_panel(taps)
+        assert "A [um]" in gui.sliders and "f [Hz]" not in gui.sliders  # taps have no frequency slider
+        assert taps.sim.motion.parameters() == before  # sliders left alone change nothing, bitwise
+        _draw_panel(taps, {"A [um]": 20.0, "f [Hz]": 50.0})
+        assert taps.sim.motion.parameters() == {**before, "amplitude": pytest.approx(2e-5, rel=1e-12)}
+        taps.set_shaking(amplitude=1e-5, frequency=80.0)  # the frequency is not the motion's: not sent
+        assert taps.sim.motion.parameters() == {**before, "amplitude": 1e-5}
+        assert taps.sim.cfg.shaking.amplitude == 1e-5
+    finally:
+        taps.sim.close()
+    sine = _small_sandbox()
+    try:
+        assert "f [Hz]" in _draw_panel(sine).sliders and sine.gamma == pytest.approx(sine.sim.gamma)
+        _draw_panel(sine, {"f [Hz]": 55.0})
+        assert sine.sim.motion.parameters()["frequency"] == 55.0 and sine.sim.cfg.shaking.frequency == 55.0
+        assert sine.gamma == pytest.approx(sine.sim.motion.law.gamma(abs(sine.cfg0.gravity.g)), rel=1e-12)
+    finally:
+        sine.sim.close()
