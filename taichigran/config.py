@@ -389,6 +389,9 @@ class Config:
                     kept = ("duration",) + tuple(k for k in COMMON_SHAKING_KEYS if k in reads)
                 data[section] = {k: v for k, v in data[section].items() if k in kept}
         for dotted, value in overrides.items():
+            if isinstance(dotted, str) and dotted.split(".", 1)[0] == "hooks":
+                _override_hook(data.get("hooks", {}), dotted, value)
+                continue
             section, key = _split_key(dotted)
             data.setdefault(section, {})[key] = value
         cfg = from_dict(data)
@@ -447,6 +450,37 @@ def _toml_value(value) -> str:
 def _suggest(word: str, choices) -> str:
     close = difflib.get_close_matches(word, list(choices), n=1, cutoff=0.5)
     return f" (did you mean '{close[0]}'?)" if close else ""
+
+
+#: the keys of a hook table that ``hooks.NAME.KEY`` overrides may set (not its code)
+HOOK_OVERRIDE_KEYS = ("every", "at", "unit")
+
+
+def _override_hook(tables: dict, dotted: str, value) -> None:
+    """Apply the override ``hooks.NAME.params.KEY`` (or ``hooks.NAME.every``, ``.at``, ``.unit``)
+    to the ``[hooks]`` tables of a config dict. The hook must be the config's; a force's KEY must
+    be one of its params (they are the fields of its struct ``p``), an observable's or a
+    callback's may also be another keyword of its function (checked when it is loaded).
+    InputError naming the key otherwise."""
+    parts = dotted.split(".")
+    form = "hooks.NAME.params.KEY or hooks.NAME." + "/".join(HOOK_OVERRIDE_KEYS)
+    if len(parts) not in (3, 4) or (len(parts) == 4) != (parts[2] == "params"):
+        raise InputError(f"config key '{dotted}' must have the form {form}")
+    name = parts[1]
+    if name not in tables:
+        known = f"its hooks: {', '.join(tables)}" if tables else "it has no [hooks]"
+        raise InputError(f"config key '{dotted}': the preset has no hook {name!r} ({known})")
+    table = tables[name]
+    if len(parts) == 3:
+        if parts[2] not in HOOK_OVERRIDE_KEYS:
+            raise InputError(f"config key '{dotted}' must have the form {form}")
+        table[parts[2]] = value
+        return
+    params = dict(table.get("params", {}))  # a copy: the table's dict is the Config's own
+    if parts[3] not in params and "force" in table:
+        known = f"its params: {', '.join(params)}" if params else "it has no params"
+        raise InputError(f"config key '{dotted}': the force hook hooks.{name} has no parameter {parts[3]!r} ({known})")
+    table["params"] = {**params, parts[3]: value}
 
 
 def _split_key(dotted: str) -> tuple[str, str]:

@@ -56,6 +56,9 @@ class Frames:
     velocity (T,N,3) [m/s]; angular_velocity (T,N,3) [1/s]; orientation (T,N,4) unit
     quaternions (w,x,y,z) body->lab; radius (N,) [m]; mass (N,) [kg];
     container_offset (T,) [m] the container's z offset w(t); container_velocity (T,) [m/s] w'(t);
+    container_offset_vector (T,3) [m] the container's displacement u(t) = w(t) e_axis (a run's
+    ``box/offset``, the lower corner: (0, 0, w) for vertical shaking, (w, 0, 0) for horizontal),
+    the one the container frame subtracts where present;
     box: the container of each frame, a :class:`~taichigran.model.box.Box` of corners (T,3) [m].
     Any field but time, step, position and radius may be None when the source lacks it.
     """
@@ -71,6 +74,7 @@ class Frames:
     container_offset: np.ndarray | None = None
     container_velocity: np.ndarray | None = None
     box: Box | None = None
+    container_offset_vector: np.ndarray | None = None
 
     @property
     def n_frames(self) -> int:
@@ -220,6 +224,7 @@ class RunData:
             container_offset=offset,
             container_velocity=_at_steps(obs.get("container_velocity"), steps),
             box=Box.from_h5md(edges, lower),
+            container_offset_vector=np.asarray(lower, dtype=float),
         )
 
     # ---- internals ---------------------------------------------------------------------

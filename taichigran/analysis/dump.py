@@ -128,7 +128,8 @@ class DumpRun:
         return Frames(time=f.time[index], step=f.step[index], position=f.position[index], radius=f.radius,
                       velocity=pick(f.velocity), angular_velocity=pick(f.angular_velocity),
                       orientation=pick(f.orientation), mass=f.mass, container_offset=f.container_offset[index],
-                      container_velocity=pick(f.container_velocity), box=f.box[index])
+                      container_velocity=pick(f.container_velocity), box=f.box[index],
+                      container_offset_vector=pick(f.container_offset_vector))
 
     def __repr__(self):
         return f"DumpRun({self.path!r})"

@@ -4,7 +4,8 @@ All classes take frames as arrays (rows in particle id order) and average over p
 over the time origins of each waiting time t_w (MODEL.md section 6):
 
 - :class:`MSD`: < |x_i(t_w + dt) - x_i(t_w)|^2 >, in the lab frame or in the container frame
-  (the container offset w(t) subtracted from z);
+  (the container offset w(t) subtracted from z, or its displacement vector u(t) (T,3) from the
+  positions: horizontal shaking moves the container along x);
 - :class:`RotationalMSD`: the paper's rMSD < ((d_i/2) int_{t_w}^{t_w+dt} |omega_i| dt')^2 >
   and the vector form < (d_i/2)^2 |int omega_i dt'|^2 >;
 - :class:`BodyPointMSD`: the displacement of a point fixed in the particle at distance R from
@@ -39,13 +40,25 @@ from ._base import Compute, as_array, new_axes, result
 
 
 # ---- helpers ------------------------------------------------------------------------------
+def _offsets(container_offset, n_frames: int) -> tuple[np.ndarray, bool]:
+    """(the offsets, whether they are vectors): w(t) (T,) [m] along z or u(t) (T,3) [m]."""
+    w = as_array("container_offset", container_offset, ndim=(1, 2))
+    if w.ndim == 2 and w.shape[1] != 3:
+        raise InputError(f"container_offset must be (T,) z offsets or (T,3) displacements, got shape {w.shape}")
+    if w.shape[0] != n_frames:
+        raise InputError(f"container_offset has {w.shape[0]} values for {n_frames} frames")
+    return w, w.ndim == 2
+
+
 def container_frame(position, container_offset) -> np.ndarray:
-    """Positions (T,N,3) [m] with the container offset w(t) (T,) [m] subtracted from z."""
+    """Positions (T,N,3) [m] in the container frame: the container offset w(t) (T,) [m]
+    subtracted from z, or its displacement u(t) (T,3) [m] from the positions."""
     pos = np.array(position, dtype=float, copy=True)
-    w = as_array("container_offset", container_offset, ndim=1)
-    if w.shape[0] != pos.shape[0]:
-        raise InputError(f"container_offset has {w.shape[0]} values for {pos.shape[0]} frames")
-    pos[..., 2] -= w[:, None]
+    w, vector = _offsets(container_offset, pos.shape[0])
+    if vector:
+        pos -= w[:, None, :]
+    else:
+        pos[..., 2] -= w[:, None]
     return pos
 
 
@@ -188,17 +201,16 @@ class MSD(_LaggedAverage):
 
     def compute(self, times, position, container_offset=None):
         """times (T,) [s] evenly spaced; position (T,N,3) [m] lab frame; container_offset (T,)
-        [m]: w(t), subtracted from z for :attr:`msd_container` (None: not computed)."""
+        [m]: w(t), subtracted from z for :attr:`msd_container`, or (T,3) [m]: the displacement
+        u(t), subtracted from the positions (None: not computed)."""
         self._setup(times)
         pos = as_array("position", position, ndim=3, last=3)
         if pos.shape[0] != self._n:
             raise InputError(f"position has {pos.shape[0]} frames for {self._n} times")
         self._msd = self._average(lambda a, b: translational_sq(pos[a], pos[b]))
         if container_offset is not None:
-            w = as_array("container_offset", container_offset, ndim=1)
-            if w.shape[0] != self._n:
-                raise InputError(f"container_offset has {w.shape[0]} values for {self._n} frames")
-            self._msd_c = self._average(lambda a, b: container_frame_sq(pos[a], pos[b], w[a], w[b]))
+            w, vector = _offsets(container_offset, self._n)
+            self._msd_c = self._average(lambda a, b: container_frame_sq(pos[a], pos[b], w[a], w[b], vector=vector))
         else:
             self._msd_c = None
         return self._mark_computed()
@@ -210,7 +222,7 @@ class MSD(_LaggedAverage):
 
     @result
     def msd_container(self):
-        """(W,L) [m^2] container frame (z - w(t)), or None without a container offset."""
+        """(W,L) [m^2] container frame (z - w(t), or x - u(t)), or None without a container offset."""
         return self._msd_c
 
     def plot(self, ax=None, container: bool = False):
@@ -340,13 +352,15 @@ def _plot_curves(ax, lags, curves, waiting_times, ylabel):
 def msd_from_frames(frames, waiting_times=None, lags=None, origin_window=0.0, lags_per_decade=10) -> MSDResults:
     """:class:`~taichigran.model.msd.MSDResults` (source ``"frames"``) from
     :class:`~taichigran.analysis.data.Frames`: translational (lab and, with the container offset,
-    container frame), rotational (int omega dt by the trapezoidal rule over the frames) and body
+    container frame: the displacement vector ``container_offset_vector`` where the frames hold
+    it, else the z offset), rotational (int omega dt by the trapezoidal rule over the frames) and body
     point (R = each particle's radius, when orientations are present); the packing fraction
     (centres) at each t_w. Parameters as for :class:`MSD`."""
     from .packing import packing_fraction_centers
 
     kw = dict(waiting_times=waiting_times, lags=lags, origin_window=origin_window, lags_per_decade=lags_per_decade)
-    m = MSD(**kw).compute(frames.time, frames.position, frames.container_offset)
+    offset = frames.container_offset if frames.container_offset_vector is None else frames.container_offset_vector
+    m = MSD(**kw).compute(frames.time, frames.position, offset)
     means = {"translational": np.array(m.msd)}
     if m.msd_container is not None:
         means["translational_container"] = np.array(m.msd_container)

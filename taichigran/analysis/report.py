@@ -15,7 +15,7 @@ listed in ``summary["figures"]["skipped"]`` with the reason.
 Choices made here (all recorded in summary.json under "parameters" and "notes"):
 
 - translational metrics (MSD at the fixed lag, exponents, plateau, MSD/rMSD, DWS) use the MSD in
-  the container frame (w(t) subtracted from z), the lab frame when the run lacks the offset;
+  the container frame (its displacement u(t) subtracted), the lab frame when the run lacks the offset;
   the MSD at the fixed lag and the exponents are also given in the lab frame (positions as
   stored, the frame of LAMMPS ``compute msd`` and so of the paper's figures):
   ``msd_at_lag_lab``, ``exponent_lab``; the rMSD's exponents in ``exponent_rotational``;

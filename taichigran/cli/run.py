@@ -16,7 +16,7 @@ DESCRIPTION = ("Run a preset (a TOML file or the name of a bundled preset) into 
 
 def add_arguments(p) -> None:
     p.add_argument("preset", metavar="PRESET", help="preset file or bundled preset name (see: taichigran presets)")
-    add_set_option(p, help="override a config key (TOML value), repeatable")
+    add_set_option(p, help="override a config key (TOML value), repeatable: section.key, hooks.NAME.params.KEY")
     p.add_argument("--out", metavar="DIR", help="run directory (default runs/PRESET_NAME)")
     p.add_argument("--overwrite", action="store_true", help="replace the run files in an existing directory")
     p.add_argument("--quiet", action="store_true", help="no progress display")

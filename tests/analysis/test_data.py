@@ -69,3 +69,39 @@ def test_a_run_directory_reads_into_frames_msd_results_and_config(make_run):
     assert fr.n_frames == 5 and fr.box.lower.shape == (5, 3)
     np.testing.assert_allclose(fr.box.lower[:, 2], fr.container_offset, rtol=1e-12, atol=1e-20)  # floor at w(t)
     assert np.all(fr.box.upper > fr.box.lower)
+
+
+def test_horizontal_shaking_container_frame_msd_from_frames_equals_the_on_the_fly_one(tmp_path):
+    """kind = "horizontal" moves the container along x: RunData's frames carry its displacement
+    u(t) from box/offset, so the frames' container-frame MSD and positions subtract x - u_x, as
+    the on-the-fly MSD does (frames at every step: the lags are the same)."""
+    from taichigran.analysis import RunData
+    from taichigran.analysis.msd import container_frame, msd_from_frames
+    from taichigran.config import Config
+    from taichigran.run.runner import Run
+
+    dt = 1e-6
+    cfg = Config().replace({
+        "particles.count": 60, "box.size": [8e-4, 8e-4, 8e-4], "run.dt": dt, "run.threads": 1,
+        "settle.max_time": 0.2, "shaking.kind": "horizontal", "shaking.amplitude": 2e-5, "shaking.frequency": 200.0,
+        "shaking.duration": 300 * dt, "output.frame_interval": dt, "output.observable_interval": 0.0,
+        "output.msd_waiting_times": [0.0, 100 * dt], "output.msd_per_particle_lags": [50 * dt],
+        "output.msd_lags_per_decade": 6, "output.checkpoint_every": 0.0, "output.analyze": False})
+    Run.create(cfg, tmp_path / "run", quiet=True).execute()
+    run = RunData(tmp_path / "run")
+    fr = run.frames(fields=())
+    on_the_fly = run.msd
+    u = fr.container_offset_vector
+    assert u.shape == (301, 3) and np.all(u[:, 1:] == 0.0) and np.ptp(u[:, 0]) > 5e-6
+    np.testing.assert_array_equal(fr.container_offset, 0.0)  # the z offset of a horizontal motion
+    np.testing.assert_allclose(u[:, 0], 2e-5 * np.sin(2 * np.pi * 200.0 * fr.time), rtol=1e-12, atol=1e-20)
+    positions = container_frame(fr.position, u)
+    np.testing.assert_array_equal(positions[..., 0], fr.position[..., 0] - u[:, None, 0])
+    np.testing.assert_array_equal(positions[..., 1:], fr.position[..., 1:])
+    ours = msd_from_frames(fr, waiting_times=list(on_the_fly.waiting_times), lags=on_the_fly.lags)
+    reached = np.isfinite(on_the_fly.translational_container)
+    assert reached.sum() >= 10
+    np.testing.assert_allclose(ours.translational_container[reached], on_the_fly.translational_container[reached],
+                               rtol=1e-12)
+    lab = on_the_fly.translational[reached]
+    assert np.max(np.abs(lab / on_the_fly.translational_container[reached] - 1)) > 0.1  # the frames differ
