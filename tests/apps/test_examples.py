@@ -24,11 +24,15 @@ def check_drag(out, log):
 
 def check_observable(out, log):
     with TrajectoryReader(out) as tr:
-        top = tr.observable("bed_top")
+        top, highest = tr.observable("bed_top"), tr.observable("highest_top")
         bed = tr.frame(-1)
     assert top.unit == "m" and len(top.step) == 21
     expected = np.quantile(bed.position[:, 2] + tr.radius - bed.box_offset[2], 0.95)
     assert top.value[-1] == pytest.approx(expected, rel=1e-12)
+    # the kernel's maximum over the engine's rows (spatial order) is the numpy one over the ids'
+    assert highest.unit == "m" and list(highest.step) == list(top.step) and highest.step[-1] == bed.step
+    assert highest.value[-1] == np.max(bed.position[:, 2] + tr.radius) - bed.box_offset[2]
+    assert np.all(highest.value > top.value)
 
 
 def check_motion(moves=False, rests=False):
