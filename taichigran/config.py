@@ -378,7 +378,8 @@ class Config:
         return getattr(getattr(self, section), _ALIASES.get((section, key), key))
 
     def replace(self, overrides: dict) -> "Config":
-        """A copy with dotted-key overrides applied and validated."""
+        """A copy with dotted-key overrides applied and validated: ``section.key``, or
+        ``hooks.NAME.params.KEY`` (and ``hooks.NAME.every``/``at``/``unit``) for a hook of the config."""
         data = self.to_dict()
         for section, key in (("shaking", "kind"), ("gravity", "schedule")):
             new = overrides.get(f"{section}.{key}")
