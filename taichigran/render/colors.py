@@ -70,7 +70,7 @@ def color_values(mode: str, frame, reference=None) -> np.ndarray:
     if mode == "displacement":
         ref = reference if reference is not None else frame
         d = frame.position - ref.position
-        d[:, 2] -= frame.box.lower[2] - ref.box.lower[2]
+        d -= np.asarray(frame.box.lower, float) - np.asarray(ref.box.lower, float)  # u(t): along x for horizontal shaking
         return np.linalg.norm(d, axis=1)
     return coordination(frame.position, frame.radius).astype(float)
 

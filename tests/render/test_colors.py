@@ -52,6 +52,10 @@ def test_color_values_by_hand():
     # displacement from a reference: the container's own shift (2e-5 -> 5e-5) does not count
     moved = _frame(position=f.position + [[3e-6, 4e-6, 3e-5], [0, 0, 3e-5]], box=Box([0.0, 0.0, 5e-5], [4e-3, 4e-3, 4.05e-3]))
     assert np.allclose(color_values("displacement", moved, reference=f), [5e-6, 0.0])
+    # horizontal shaking moves the container along x (box/offset (u, 0, 0)): that shift does not count either
+    side = _frame(position=f.position + [[3e-5 + 3e-6, 4e-6, 0.0], [3e-5, 0, 0]],
+                  box=Box([3e-5, 0.0, 2e-5], [4.03e-3, 4e-3, 4.02e-3]))
+    assert np.allclose(color_values("displacement", side, reference=f), [5e-6, 0.0], rtol=1e-9, atol=1e-15)
     assert np.array_equal(color_values("coordination", f), [0.0, 0.0])
     with pytest.raises(InputError, match="velocity"):
         color_values("speed", _frame(velocity=None))
