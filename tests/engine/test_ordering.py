@@ -178,8 +178,10 @@ def test_a_run_writes_every_output_in_id_order_with_reordering_on(tmp_path, monk
     x = next(k for k in a if k.endswith("position/value"))
     np.testing.assert_allclose(a[x][0], on["input_position"], rtol=0, atol=1e-15)  # the file's state, id for id
     for k in a:
-        if a[k].dtype.kind == "f":
-            scale = np.nanmax(np.abs(b[k])) if b[k].size else 0.0
-            assert np.nanmax(np.abs(a[k] - b[k]), initial=0.0) <= 1e-9 * scale, k
+        if a[k].dtype.kind == "f":  # NaN where the other run has NaN (e.g. a packing fraction undefined here)
+            np.testing.assert_array_equal(np.isnan(a[k]), np.isnan(b[k]), err_msg=k)
+            finite = np.isfinite(b[k])
+            scale = np.max(np.abs(b[k][finite]), initial=0.0)
+            assert np.max(np.abs(a[k][finite] - b[k][finite]), initial=0.0) <= 1e-9 * scale, k
         elif a[k].dtype.kind in "iub":
             np.testing.assert_array_equal(a[k], b[k], err_msg=k)
