@@ -5,6 +5,16 @@ import os
 import pytest
 
 
+def pytest_configure(config):
+    """The runs of the suite record their speed (taichigran.run.plan.record_throughput) in a
+    cache of their own, not in the user's ~/.cache/taichigran: the tiny systems of the tests
+    would otherwise feed the cost estimates of the user's real runs."""
+    if "TAICHIGRAN_CACHE" not in os.environ:
+        import tempfile
+
+        os.environ["TAICHIGRAN_CACHE"] = tempfile.mkdtemp(prefix="taichigran-test-cache-")
+
+
 def pytest_sessionstart(session):
     """In CI (TAICHIGRAN_REQUIRE_LAMMPS=1) the LAMMPS cross-checks must run, not skip."""
     if os.environ.get("TAICHIGRAN_REQUIRE_LAMMPS") == "1":

@@ -34,6 +34,8 @@ CHUNK_PARTICLE_STEPS = 2_000_000
 #: 20,000 inserted spheres (2.7 ms per step).
 STEP_OVERHEAD_S = 5.0e-6
 PARTICLE_STEPS_PER_S = 1.0e7
+#: measurements of systems more than this factor smaller or larger than N are not used
+MEASURED_N_FACTOR = 3.0
 
 
 @dataclass
@@ -211,18 +213,26 @@ def record_throughput(cfg: Config, n_steps: int, seconds: float) -> None:
 
 
 def seconds_per_step(cfg: Config) -> tuple[float, str]:
-    """(estimated wall seconds per time step, where the estimate comes from)."""
+    """(estimated wall seconds per time step, where the estimate comes from).
+
+    The measurements of this machine (``record_throughput``, same arch, threads and friction)
+    within a factor MEASURED_N_FACTOR of N are used: those of the nearest recorded N, their
+    median (one run's rate is noisy), scaled linearly in N beyond the per-step overhead. Without
+    such a measurement (a small test system says nothing about a large one: its step is mostly
+    overhead), the built-in cost model."""
     n = cfg.particles.count
     fallback = STEP_OVERHEAD_S + n / PARTICLE_STEPS_PER_S
     path = _cache_file()
     key = f"{cfg.run.arch}/{cfg.run.threads}/{'friction' if cfg.contact.xmu > 0 or cfg.wall.xmu > 0 else 'frictionless'}"
     try:
         entries = json.load(open(path)).get(key, []) if os.path.exists(path) else []
-    except (OSError, ValueError):
+        entries = [e for e in entries if e["n"] > 0 and e["seconds_per_step"] > 0
+                   and abs(math.log(e["n"] / n)) <= math.log(MEASURED_N_FACTOR)]
+    except (OSError, ValueError, KeyError, TypeError):
         entries = []
     if not entries:
         return fallback, "built-in cost model"
-    # scale the measurement of the nearest system size linearly in N beyond the overhead
-    best = min(entries, key=lambda e: abs(math.log(e["n"] / n)))
-    per_particle = max(best["seconds_per_step"] - STEP_OVERHEAD_S, 1e-12) / best["n"]
-    return STEP_OVERHEAD_S + per_particle * n, f"measured on this machine (N = {best['n']})"
+    nearest = min(entries, key=lambda e: abs(math.log(e["n"] / n)))["n"]
+    rate = float(np.median([e["seconds_per_step"] for e in entries if e["n"] == nearest]))
+    per_particle = max(rate - STEP_OVERHEAD_S, 1e-12) / nearest
+    return STEP_OVERHEAD_S + per_particle * n, f"measured on this machine (N = {nearest})"

@@ -107,14 +107,6 @@ def status(directory) -> dict:
         return {}
 
 
-@pytest.fixture(scope="module", autouse=True)
-def private_throughput_cache(tmp_path_factory):
-    """Runs record their speed for the cost model; the tiny test runs record theirs elsewhere."""
-    with pytest.MonkeyPatch.context() as mp:
-        mp.setenv("TAICHIGRAN_CACHE", str(tmp_path_factory.mktemp("cache")))
-        yield
-
-
 @pytest.fixture(scope="module")
 def sweep_a(tmp_path_factory):
     """The 2 amplitudes x 2 seeds, one dependent member and two bad ones, on 2 local workers."""
