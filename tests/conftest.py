@@ -13,6 +13,10 @@ def pytest_configure(config):
         import tempfile
 
         os.environ["TAICHIGRAN_CACHE"] = tempfile.mkdtemp(prefix="taichigran-test-cache-")
+    # The suite builds hundreds of small engines and compiling their kernels is most of its time:
+    # compile them without Taichi's advanced IR optimization (3x quicker, bitwise the same results;
+    # taichigran.engine.runtime). The runs started as subprocesses inherit it.
+    os.environ.setdefault("TAICHIGRAN_QUICK_COMPILE", "1")
 
 
 def pytest_sessionstart(session):

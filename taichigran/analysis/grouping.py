@@ -91,16 +91,20 @@ class LoadedRun:
 
 @dataclass(eq=False)
 class Ensemble:
-    """Runs that differ only by seed (and run-time settings), in the order given."""
+    """Runs that differ only by seed (and run-time settings), in the order given. ``distinction``:
+    the config values that set it apart from another ensemble of the same parameter label
+    (e.g. "wall.kt = 12.2, run.dt = 2e-06"; "" when the label alone is unique)."""
 
     runs: list
+    distinction: str = ""
 
     @property
     def params(self) -> RunParameters:
         return self.runs[0].params
 
     def label(self, tex: bool) -> str:
-        return self.params.label(tex) or self.runs[0].label
+        text = self.params.label(tex) or self.runs[0].label
+        return f"{text}, {self.distinction}" if self.distinction else text
 
 
 def ensemble_key(cfg, label) -> tuple:
@@ -190,5 +194,29 @@ def ensembles(runs) -> list:
             order.append(r.key)
         groups[r.key].append(r)
     out = [Ensemble(groups[k]) for k in order]
+    _distinguish(out)
     out.sort(key=lambda g: -(g.params.amplitude or 0.0))
     return out
+
+
+def _distinguish(groups) -> None:
+    """Give the ensembles that share a parameter label the config values in which they differ."""
+    by_label = {}
+    for g in groups:
+        by_label.setdefault(g.label(False), []).append(g)
+    for same in by_label.values():
+        keys = [dict(((sec, k), v) for sec, k, v in g.runs[0].key) if g.runs[0].key[:1] != ("run",) else {}
+                for g in same]
+        if len(same) < 2 or not all(keys):
+            continue
+        names = sorted({n for k in keys for n in k})
+        differing = [n for n in names if len({k.get(n) for k in keys}) > 1]
+        for g, k in zip(same, keys):
+            g.distinction = ", ".join(f"{sec}.{key} = {_short(k.get((sec, key)))}" for sec, key in differing)
+
+
+def _short(value_json) -> str:
+    if value_json is None:
+        return "unset"
+    value = json.loads(value_json)
+    return f"{value:g}" if isinstance(value, float) else str(value)

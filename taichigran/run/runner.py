@@ -329,6 +329,9 @@ class Run:
                  f"xmu = {cfg.contact.xmu:g} / wall {cfg.wall.xmu:g}")
         for note in plan.notes:
             self.log(f"note: {note}")
+        if sim.device.get("quick_compile"):
+            self.log("note: TAICHIGRAN_QUICK_COMPILE is set: kernels compiled without advanced optimization "
+                     "(quicker to start, each step slower)")
         self.log(f"output: {self.directory}")
         if self._initial is None:
             self.progress.start("insert", total=None)

@@ -40,8 +40,10 @@ def write_run(
     with_frames=True,
     dense_from=None,
     phi_noise=0.002,
+    extra=None,
 ):
-    """A run directory with config.toml and trajectory.h5; returns its path.
+    """A run directory with config.toml and trajectory.h5; returns its path (extra: more config
+    overrides, dotted keys).
 
     phi(t) relaxes from 0.58 towards 0.60 (+ noise by seed); frames hold a caged particle bed
     in a shaken container; /observables/msd holds model curves whose cage shrinks with t_w."""
@@ -59,6 +61,7 @@ def write_run(
         "output.observable_interval": observable_interval,
         "output.msd_waiting_times": [0.0, 0.02, 0.04],
     }
+    overrides.update(extra or {})
     if dense_from:
         overrides["initial.from"] = dense_from
         overrides["initial.at_packing_fraction"] = 0.604

@@ -24,6 +24,17 @@ def test_ensembles_keep_members_in_order_and_sort_by_amplitude(make_run):
     assert groups[0].label(tex=False).startswith("A = 3e-05 m, Gamma = ")
 
 
+def test_ensembles_of_the_same_label_are_told_apart_by_the_values_they_differ_in(make_run):
+    runs = [load_run(make_run(name, xmu=0.1, seed=s, with_frames=False, extra=extra))
+            for name, s, extra in (("paper1", 1, {}), ("paper2", 2, {}),
+                                   ("scaled1", 1, {"wall.kt": 12.2, "run.dt": 2e-6}),
+                                   ("other_a", 1, {"shaking.amplitude": 3e-5}))]
+    labels = {tuple(r.label for r in g.runs): g.label(tex=False) for g in ensembles(runs)}
+    assert labels[("paper1", "paper2")].endswith(", run.dt = 1e-07, wall.kt = 12200")
+    assert labels[("scaled1",)].endswith(", run.dt = 2e-06, wall.kt = 12.2")
+    assert labels[("other_a",)] == "A = 3e-05 m, Gamma = 1.21, xmu = 0.1"  # its label is unique: no suffix
+
+
 def test_a_run_is_read_with_its_msd_and_packing_fractions(make_run):
     on_the_fly = load_run(make_run("otf"))
     assert on_the_fly.msd.source == "on-the-fly" and on_the_fly.notes == []

@@ -24,8 +24,11 @@ def test_more_workers_than_threads_fall_back_to_one():
 
 @pytest.fixture(scope="module")
 def settled_pile():
-    """A settled frictionless pile of 600 spheres (denser at the bottom), run on 2 workers."""
-    sim = frictional_pile(n=600, **{"box.size": [1.2e-3, 1.2e-3, 3e-3], "contact.xmu": 0.0, "wall.xmu": 0.0})
+    """A settled frictionless pile of 600 spheres (denser at the bottom), run on 2 workers; dt =
+    1e-6 s (the pile's frictionless stability limit is ~1e-5 s; the test needs a settled pile, not
+    its history)."""
+    sim = frictional_pile(n=600, **{"box.size": [1.2e-3, 1.2e-3, 3e-3], "contact.xmu": 0.0, "wall.xmu": 0.0,
+                                    "run.dt": 1e-6})
     sim.set_state(velocity=np.zeros((sim.n, 3)), angular_velocity=np.zeros((sim.n, 3)))
     sim.workers = 2
     sim.settle()

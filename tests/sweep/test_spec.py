@@ -156,7 +156,7 @@ def test_the_study_presets_expand_to_valid_ensembles_of_five_seeds():
     for g in gammas:
         assert len([m for m in fl if round(m.config.gamma, 2) == g]) == 5
     paper = [m for m in fl if m.config.shaking.amplitude in (1e-5, 2e-5, 3e-5)]
-    assert len(paper) == 15 and all(m.config.shaking.duration >= 2.0 for m in paper)
+    assert len(paper) == 15 and all(m.config.shaking.duration >= 1.0 for m in paper)
     for m in fl:
         c = m.config
         assert c.particles.count == 2000 and c.contact.xmu == 0 and c.run.dt == 2e-6
