@@ -224,10 +224,12 @@ def _wait_for(predicate, timeout, proc):
 @pytest.mark.skipif(not sys.platform.startswith("linux"), reason="needs /proc and prctl")
 def test_killed_member_and_killed_worker_resume_from_checkpoints_to_the_same_result(tmp_path):
     (tmp_path / "tiny.toml").write_text(TINY)
-    long = ('"shaking.duration" = 0.05', '"output.checkpoint_every" = 0.3')
+    # 0.15 s of shaking (150,000 steps of 60 spheres, ~15 s): the resumed process must still be
+    # shaking when the poll (status.json, written every second) sees it
+    long = ('"shaking.duration" = 0.15', '"output.checkpoint_every" = 0.3')
     (tmp_path / "kill.toml").write_text(f"[[family]]\nname = \"k\"\nbase = \"tiny.toml\"\nseeds = [1]\n"
                                         f"[family.set]\n{long[0]}\n{long[1]}\n")
-    reference = run_cmd(tmp_path / "tiny.toml", tmp_path / "ref", "shaking.duration=0.05",
+    reference = run_cmd(tmp_path / "tiny.toml", tmp_path / "ref", "shaking.duration=0.15",
                         "output.checkpoint_every=0.3", "run.threads=1")
     out = tmp_path / "out"
     member = out / "k_seed-1"
