@@ -11,7 +11,7 @@ summary.json; prints one markdown table per claim, every value as the mean over 
 standard error (n seeds). Packing fractions are averaged over one shaking period (10 ms, the
 observables of the last period up to the time named; t = 0: the settled bed, at rest).
 
-- densification: phi at t = 0, 0.3 s and 1 s (bulk and core) per amplitude, the gain;
+- densification: phi at t = 0, 0.05, 0.3, 0.5, 1 and 2 s (bulk and core) per ensemble, the gain;
 - friction: the frictional families against the frictionless members of the same Gamma at the
   same shaking time;
 - MSD: the cage plateau (summary.json `plateau_msd`) and the phi it was reached at, the MSD at
@@ -78,7 +78,7 @@ def family_of(d):
     return os.path.basename(d).split("_")[0]
 
 
-def densification(members, times=(0.0, 0.05, 0.3, 0.5, 1.0), definitions=("bulk", "core")):
+def densification(members, times=(0.0, 0.05, 0.3, 0.5, 1.0, 2.0), definitions=("bulk", "core")):
     """{(family, A, xmu, wall kt): {definition: {t: [phi per seed]}}}"""
     out = {}
     for d in members:
@@ -164,14 +164,14 @@ def main(argv=None) -> int:
 
     print("## Densification: period-averaged phi (bulk / core) at shaking time t\n")
     dens = densification(members)
-    print("| family | A [m] | Gamma | xmu | wall kt [N/m] | definition | t = 0 | gain to 0.05 s | gain to 0.3 s | gain to 0.5 s | gain to 1 s |")
-    print("|---|---|---|---|---|---|---|---|---|---|---|")
+    print("| family | A [m] | Gamma | xmu | wall kt [N/m] | definition | t = 0 | gain to 0.05 s | gain to 0.3 s | gain to 0.5 s | gain to 1 s | gain to 2 s |")
+    print("|---|---|---|---|---|---|---|---|---|---|---|---|")
     for key in sorted(dens, key=lambda k: (k[0], k[1])):
         fam, amp, xmu, kt = key
         for name, by_t in dens[key].items():
             start = by_t[0.0]
             cells = [fmt(mean_err(start))]
-            for t in (0.05, 0.3, 0.5, 1.0):
+            for t in (0.05, 0.3, 0.5, 1.0, 2.0):
                 gains = [None if (b is None or s is None) else b - s for s, b in zip(start, by_t[t])]
                 cells.append(fmt(mean_err(gains)))
             print(f"| {fam} | {amp:g} | {gamma(amp):.2f} | {xmu:g} | {kt:g} | {name} | " + " | ".join(cells) + " |")

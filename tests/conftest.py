@@ -6,9 +6,10 @@ import pytest
 
 
 def pytest_configure(config):
-    """The runs of the suite record their speed (taichigran.run.plan.record_throughput) in a
-    cache of their own, not in the user's ~/.cache/taichigran: the tiny systems of the tests
-    would otherwise feed the cost estimates of the user's real runs."""
+    """The environment of the suite's runs (in-process and subprocesses alike). They record
+    their speed (taichigran.run.plan.record_throughput) in a cache of their own, not in the
+    user's ~/.cache/taichigran: the tiny systems of the tests would otherwise feed the cost
+    estimates of the user's real runs."""
     if "TAICHIGRAN_CACHE" not in os.environ:
         import tempfile
 
@@ -17,6 +18,11 @@ def pytest_configure(config):
     # compile them without Taichi's advanced IR optimization (3x quicker, bitwise the same results;
     # taichigran.engine.runtime). The runs started as subprocesses inherit it.
     os.environ.setdefault("TAICHIGRAN_QUICK_COMPILE", "1")
+    # One offline cache per pytest-xdist worker (kept on, as in use): two workers sharing Taichi's
+    # cache fail to take its lock and skip writing it.
+    worker = os.environ.get("PYTEST_XDIST_WORKER")
+    if worker and "TI_OFFLINE_CACHE_FILE_PATH" not in os.environ:
+        os.environ["TI_OFFLINE_CACHE_FILE_PATH"] = os.path.join(os.path.expanduser("~"), ".cache", "taichi", f"ticache-{worker}")
 
 
 def pytest_sessionstart(session):
