@@ -93,9 +93,19 @@ def family(index: int) -> tuple:
     return FAMILIES[index % len(FAMILIES)], FAMILY_COLORS[index % len(FAMILY_COLORS)]
 
 
+LEGEND_CHARS = 45  # labels longer than this get a smaller font, so that the legend fits its axes
+
+
 def legend(ax, **kwargs):
-    """The legend of the labelled artists on ``ax``, None when it has none (matplotlib would warn)."""
-    return ax.legend(**kwargs) if ax.get_legend_handles_labels()[0] else None
+    """The legend of the labelled artists on ``ax``, None when it has none (matplotlib would
+    warn); long labels (ensembles told apart by their config values) in a smaller font."""
+    handles, labels = ax.get_legend_handles_labels()
+    if not handles:
+        return None
+    longest = max(len(label) for label in labels)
+    if "fontsize" not in kwargs and longest > LEGEND_CHARS:
+        kwargs["fontsize"] = max(4.0, 7.0 * LEGEND_CHARS / longest)
+    return ax.legend(**kwargs)
 
 
 def positive(x, y):

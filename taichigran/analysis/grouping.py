@@ -211,8 +211,13 @@ def _distinguish(groups) -> None:
             continue
         names = sorted({n for k in keys for n in k})
         differing = [n for n in names if len({k.get(n) for k in keys}) > 1]
+        if len(differing) > 1:  # the run length tells ensembles apart only when nothing else does
+            differing = [n for n in differing if n not in _LENGTH_KEYS]
         for g, k in zip(same, keys):
             g.distinction = ", ".join(f"{sec}.{key} = {_short(k.get((sec, key)))}" for sec, key in differing)
+
+
+_LENGTH_KEYS = {("shaking", "duration")}
 
 
 def _short(value_json) -> str:

@@ -27,7 +27,7 @@ def test_ensembles_keep_members_in_order_and_sort_by_amplitude(make_run):
 def test_ensembles_of_the_same_label_are_told_apart_by_the_values_they_differ_in(make_run):
     runs = [load_run(make_run(name, xmu=0.1, seed=s, with_frames=False, extra=extra))
             for name, s, extra in (("paper1", 1, {}), ("paper2", 2, {}),
-                                   ("scaled1", 1, {"wall.kt": 12.2, "run.dt": 2e-6}),
+                                   ("scaled1", 1, {"wall.kt": 12.2, "run.dt": 2e-6, "shaking.duration": 0.2}),
                                    ("other_a", 1, {"shaking.amplitude": 3e-5}))]
     labels = {tuple(r.label for r in g.runs): g.label(tex=False) for g in ensembles(runs)}
     assert labels[("paper1", "paper2")].endswith(", run.dt = 1e-07, wall.kt = 12200")
