@@ -168,11 +168,12 @@ def test_the_study_presets_expand_to_valid_ensembles_of_five_seeds():
     assert all(m.config.contact.xmu == 0.1 and m.config.shaking.amplitude == 3e-5 and m.config.initial.at_packing_fraction_rise > 0
                and m.config.initial.packing_definition == "bulk" for m in on)
     fr = load_sweep("presets/study-friction.toml")
-    assert all(m.error is None for m in fr.members) and len(fr.members) == 10
-    fams = {f: [m.config for m in fr.members if m.family == f] for f in ("friction", "wall-kt-scaled")}
+    assert all(m.error is None for m in fr.members) and len(fr.members) == 15
+    fams = {f: [m.config for m in fr.members if m.family == f] for f in ("friction", "wall-kt-scaled", "frictionless-walls")}
     assert all(len(v) == 5 for v in fams.values())
     assert all(c.wall.kt == 1.22e4 and c.wall.xmu == 0.1 and c.run.dt == 2e-7 for c in fams["friction"])
     assert all(c.wall.kt == 12.2 and c.wall.xmu == 0.1 and c.run.dt == 2e-6 for c in fams["wall-kt-scaled"])
+    assert all(c.wall.xmu == 0.0 and c.contact.xmu == 0.1 and c.run.dt == 2e-6 for c in fams["frictionless-walls"])
     for name in ("study-dt", "study-dt-friction"):
         dt = load_sweep(f"presets/{name}.toml")
         assert all(m.error is None for m in dt.members)
