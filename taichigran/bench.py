@@ -16,7 +16,12 @@ engine gets the particles: ``sorted`` (default: sorted by the engine's own spati
 ``shuffled`` (a random permutation; the engine then reorders as it does for any input) or
 ``as-is`` (the file's order, with the engine's reordering off, for comparison). ``--shaken S``
 adds, per friction coefficient, the speed after S simulated seconds of shaking (the bed mixed)
-beside the speed at the start of shaking.
+beside the speed at the start of shaking: the bed is shaken once, frictionless, at ``--shake-dt``
+(default 1e-6 s, the time step of the paper's frictionless presets; S = 1 s at the bench's 1e-7 s
+would be 1e7 steps), with the engine's row order kept as in any run, and cached under
+~/.cache/taichigran (:func:`shaken_checkpoint`); each case then continues from that checkpoint
+at the bench's dt with its own friction, the rows as the shaken run left them (``after``), and
+again with the rows freshly sorted (``resorted``: what the order alone costs).
 
 The Verlet skin is a performance setting (the trajectory is bitwise the same for every skin):
 taichigran runs with its default (0.03 d), LAMMPS with ``--lammps-skin`` (default 0.1 d, which
@@ -27,6 +32,7 @@ the step (:func:`air_drag`, linear and quadratic air drag, as ``apps/examples/dr
 in rounds alternating with the plain case, and prints what the hook costs per step.
 """
 
+import hashlib
 import math
 import os
 import platform
@@ -42,6 +48,7 @@ PAPER_N = 20000
 PAPER_BOX = 0.004
 ORDERS = ("sorted", "shuffled", "as-is")
 SHUFFLE_SEED = 15
+SHAKE_DT = 1e-6  # [s] the time step of --shaken's shaking (the paper's frictionless presets')
 
 #: the extra forces ``--hook`` can add: name -> (function name in this module, parameters)
 BENCH_HOOKS = {"drag": ("air_drag", {"gamma": 20.0, "beta": 1e3})}
@@ -195,12 +202,75 @@ def field_bytes(sim) -> int:
     return sim.n * bytes_per_particle(sim.nlist.capacity) + (sim.nlist.n_cells + 1) * 8
 
 
+def shaken_checkpoint(packing: dict, shaken: float, shake_dt: float = SHAKE_DT, reordering: bool = True,
+                      arch: str = "cpu", threads: int = 0, log=print, progress=None) -> dict:
+    """The engine checkpoint (``Simulation.get_checkpoint``) of ``packing`` after ``shaken`` [s] of
+    frictionless shaking at the bench's A and f with dt = ``shake_dt`` [s], the engine's row order
+    kept (``reordering``) as in any run; computed once per packing (and row order), then loaded
+    from the cache. ``progress``: as in :func:`settled_packing`."""
+    from .engine.simulation import Simulation
+
+    x, r, box = (np.ascontiguousarray(packing[k], dtype=np.float64) for k in ("position", "radius", "box"))
+    key = hashlib.sha1(b"".join(a.tobytes() for a in (x, r, box)) +
+                       repr((float(shaken), float(shake_dt), bool(reordering))).encode()).hexdigest()[:16]
+    path = os.path.join(cache_dir(), f"bench-shaken-{len(r)}-{key}.npz")
+    if os.path.exists(path):
+        with np.load(path) as data:
+            return {k: data[k] for k in data.files}
+    cfg = bench_config(len(r), float(box[0]), float(box[2]), 0.0, dt=shake_dt, arch=arch, threads=threads)
+    steps = int(round(shaken / shake_dt))
+    log(f"shaking the bed {shaken:g} s at dt = {shake_dt:g} s ({steps} steps, frictionless; once, cached in {path}) ...")
+    t0 = time.perf_counter()
+    sim = Simulation(cfg)
+    sim.reordering = reordering
+    sim.set_state(position=x, radius=r)
+    sim.start_shaking()
+    chunk = max(1, steps // 200)
+    if progress is not None:
+        progress.start("shake", total=shaken)
+    try:
+        while sim.shaking_steps < steps:
+            sim.step(min(chunk, steps - sim.shaking_steps))
+            if progress is not None:
+                progress.update(sim.shaking_time, sim.shaking_time)
+    finally:
+        if progress is not None:
+            progress.stop()
+    ck = dict(sim.get_checkpoint(), **{"bench/shake_dt": shake_dt})
+    sim.close()
+    np.savez(path + ".tmp.npz", **ck)
+    os.replace(path + ".tmp.npz", path)
+    log(f"  shaken in {time.perf_counter() - t0:.0f} s wall, {ck['order/reorders']} reorders")
+    return ck
+
+
+def continue_shaken(sim, shaken_state: dict, xmu: float) -> None:
+    """Put ``sim`` (a Simulation of the same packing, at its own dt) in the state of a
+    :func:`shaken_checkpoint`: the same positions, velocities, spins, histories and row order,
+    its shaking clock at the same time (the steps rescaled to its dt), pair and wall friction
+    ``xmu``, the forces recomputed before its next step."""
+    ck = dict(shaken_state)
+    steps = int(round(int(ck["shaking_steps"]) * float(ck["bench/shake_dt"]) / sim.dt))
+    ck.update(step_count=steps, shaking_steps=steps, forces_valid=0)
+    sim.set_checkpoint(ck)
+    sim.set_friction(xmu, xmu)
+
+
+def _timed_steps(sim, steps: int) -> float:
+    """Seconds of wall time for sim.step(steps)."""
+    t = time.perf_counter()
+    sim.step(steps)
+    return time.perf_counter() - t
+
+
 def time_engine(packing: dict, xmu: float, steps: int, warmup: int, arch: str, threads: int,
-                keep_state: bool = True, hook: str = "", reordering: bool = True, shaken: float = 0.0) -> dict:
+                keep_state: bool = True, hook: str = "", reordering: bool = True, shaken_state: dict | None = None) -> dict:
     """ms/step of our engine on the packing, shaken, after warm-up (``hook``: with the extra
     force of :data:`BENCH_HOOKS` compiled in; reordering: the engine keeps its rows in spatial
-    order). With shaken > 0 [s], also ``after_shaking``: the ms/step of ``steps`` more steps after
-    that much more (untimed) shaking, and the reorders done."""
+    order). With ``shaken_state`` (a :func:`shaken_checkpoint`), also ``after_shaking``: the
+    ms/step of ``steps`` steps continued from it (after ``warmup``) at this case's dt and
+    friction, its row order as the shaken run left it (``ms_per_step``) and, with reordering,
+    freshly sorted (``resorted_ms_per_step``)."""
     from .engine.simulation import Simulation
 
     n = len(packing["radius"])
@@ -214,20 +284,24 @@ def time_engine(packing: dict, xmu: float, steps: int, warmup: int, arch: str, t
     sim.step(1)
     t_compile = time.perf_counter() - t0
     sim.step(max(0, warmup - 1))
-    t1 = time.perf_counter()
-    sim.step(steps)
-    elapsed = time.perf_counter() - t1
+    elapsed = _timed_steps(sim, steps)
     state = sim.get_state() if keep_state else None
     steps_run = int(sim.shaking_steps)
     after = {}
-    if shaken > 0:
-        ids = sim.particle_ids
-        sim.step(int(round(shaken / cfg.run.dt)))
-        t2 = time.perf_counter()
-        sim.step(steps)
-        late = time.perf_counter() - t2
-        after = {"after_shaking": {"shaken_s": shaken, "ms_per_step": 1e3 * late / steps, "steps_run": int(sim.shaking_steps),
-                                   "reordered": not np.array_equal(ids, sim.particle_ids)}}
+    if shaken_state is not None:
+        continue_shaken(sim, shaken_state, xmu)
+        reorders = sim.reorders
+        sim.step(warmup)
+        late = _timed_steps(sim, steps)
+        after = {"shaken_s": float(shaken_state["shaking_steps"]) * float(shaken_state["bench/shake_dt"]),
+                 "ms_per_step": 1e3 * late / steps, "steps_run": int(sim.shaking_steps),
+                 "reorders_while_timed": sim.reorders - reorders,
+                 "shaking_reorders": int(shaken_state["order/reorders"])}
+        if reordering:
+            sim.reorder()
+            sim.step(warmup)
+            after["resorted_ms_per_step"] = 1e3 * _timed_steps(sim, steps) / steps
+        after = {"after_shaking": after}
     result = {
         "engine": "taichigran", "n": n, "xmu": xmu, "steps": steps, "steps_run": steps_run, "seconds": elapsed,
         "ms_per_step": 1e3 * elapsed / steps, "compile_and_setup_s": t_compile,
@@ -287,7 +361,7 @@ def round_steps(steps: int, rounds: int) -> list[int]:
 
 def run_cases(packing: dict, xmus, steps: int, warmup: int, rounds: int, arch: str, threads: int,
               lammps_threads: int = 0, lammps_skin: float | None = None, hook: str = "", order: str = "sorted",
-              shaken: float = 0.0) -> list[dict]:
+              shaken: float = 0.0, shake_dt: float = SHAKE_DT, log=print, progress=None) -> list[dict]:
     """One result per friction coefficient in ``xmus``: our engine on ``packing`` for ``steps``
     timed steps in ``rounds`` rounds (:func:`combine_rounds`); with ``lammps_skin`` [particle
     diameters], each of our rounds is followed by a LAMMPS round on the same state, and the result
@@ -296,10 +370,12 @@ def run_cases(packing: dict, xmus, steps: int, warmup: int, rounds: int, arch: s
     force, in rounds alternating with the plain ones; it holds ``hook_cost``, its ms/step over
     the plain row's minus 1. ``order``: one of ORDERS (:func:`ordered`; as-is turns the engine's
     reordering off). ``shaken`` [s] > 0: the last round also times the speed after that much
-    shaking (its ``after_shaking``, kept in the row). Each case shows a progress bar over its
-    rounds (on a terminal)."""
+    shaking at ``shake_dt`` (:func:`shaken_checkpoint`; its ``after_shaking``, kept in the row).
+    Each case shows a progress bar over its rounds (on a terminal)."""
     packing = ordered(packing, order)
     reordering = order != "as-is"
+    shaken_state = (shaken_checkpoint(packing, shaken, shake_dt, reordering, arch, threads, log, progress)
+                    if shaken > 0 else None)
     rows = []
     for xmu in xmus:
         ours_rounds, lammps_rounds, hook_rounds = [], [], []
@@ -307,7 +383,7 @@ def run_cases(packing: dict, xmus, steps: int, warmup: int, rounds: int, arch: s
         what = f"xmu = {xmu:g}: rounds (setup, warm-up, timed steps{', then LAMMPS' if lammps_skin is not None else ''})"
         for r, k in track(list(enumerate(plan)), what):
             ours = time_engine(packing, xmu, k, warmup, arch, threads, reordering=reordering,
-                               shaken=shaken if r == len(plan) - 1 else 0.0)
+                               shaken_state=shaken_state if r == len(plan) - 1 else None)
             ours_rounds.append(ours)
             if hook:
                 hook_rounds.append(time_engine(packing, xmu, k, warmup, arch, threads, keep_state=False, hook=hook,

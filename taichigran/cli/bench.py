@@ -38,7 +38,10 @@ def add_arguments(p) -> None:
                    help="the particles' order given to the engine: sorted (default), shuffled, "
                         "as-is (the input's, with the engine's reordering off)")
     p.add_argument("--shaken", type=float, default=0.0, metavar="S",
-                   help="also time the steps after S simulated seconds of shaking (default 0: not)")
+                   help="also time the steps after S simulated seconds of shaking (default 0: not); the bed is "
+                        "shaken once, frictionless, at --shake-dt, and cached")
+    p.add_argument("--shake-dt", type=float, default=bench.SHAKE_DT, metavar="DT",
+                   help=f"time step [s] of --shaken's shaking (default {bench.SHAKE_DT:g})")
     p.add_argument("--json", default="", help="also write the results to this JSON file")
 
 
@@ -66,6 +69,8 @@ def run(args) -> int:
         raise InputError(f"--rounds must be between 1 and --steps ({args.steps}), got {args.rounds}")
     if not args.shaken >= 0:
         raise InputError(f"--shaken must be >= 0 (simulated seconds), got {args.shaken:g}")
+    if not args.shake_dt > 0:
+        raise InputError(f"--shake-dt must be > 0 (seconds), got {args.shake_dt:g}")
     if not args.lammps_skin > 0:
         raise InputError(f"--lammps-skin must be > 0 (particle diameters), got {args.lammps_skin:g}")
     if args.vs_lammps:
@@ -84,7 +89,8 @@ def run(args) -> int:
         packing = bench.packing_for(args.n, min(args.n, bench.PAPER_N), args.arch, args.threads, log, progress)
     rows = bench.run_cases(packing, xmus, args.steps, args.warmup, args.rounds, args.arch, args.threads,
                            lammps_threads=threads, lammps_skin=args.lammps_skin if args.vs_lammps else None,
-                           hook=args.hook, order=args.order, shaken=args.shaken)
+                           hook=args.hook, order=args.order, shaken=args.shaken, shake_dt=args.shake_dt,
+                           log=log, progress=progress)
 
     source = args.source or "settled packing"
     table = Table(title=f"taichigran bench: {platform.node()} · {os.cpu_count()} cores · {threads} threads · "
@@ -114,9 +120,11 @@ def run(args) -> int:
                           f"(rounds: {', '.join(f'{v:.3f}' for v in row['round_ms_per_step'])} ms/step)")
         if "after_shaking" in row:
             a = row["after_shaking"]
+            resorted = (f", {a['resorted_ms_per_step']:.3f} with the rows sorted afresh"
+                        if "resorted_ms_per_step" in a else "")
             console.print(f"xmu = {row['xmu']:g}: {a['ms_per_step']:.3f} ms/step after {a['shaken_s']:g} s of shaking "
-                          f"(last round at its start: {row['round_ms_per_step'][-1]:.3f}; "
-                          f"{'reordered' if a['reordered'] else 'not reordered'} meanwhile)")
+                          f"({a['ms_per_step'] / row['round_ms_per_step'][-1]:.2f}x the last round at its start, "
+                          f"{row['round_ms_per_step'][-1]:.3f}; {a['shaking_reorders']} reorders while shaking{resorted})")
     if args.vs_lammps and args.rounds > 1:
         for row in (r for r in rows if "round_ratios" in r):
             console.print(f"xmu = {row['xmu']:g}: speed-up per round " +

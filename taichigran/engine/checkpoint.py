@@ -84,4 +84,4 @@ def set_checkpoint(sim, ck: dict) -> None:
     sim.set_friction(float(ck["xmu"]), float(ck["wall_xmu"]))
     sim._rng.bit_generator.state = ast.literal_eval(bytes(np.asarray(ck["rng_state"], dtype=np.uint8)).decode())
     if not in_order and sim._keeps_order():
-        sim._reorder()
+        sim.reorder()

@@ -20,12 +20,13 @@ clock, and the checkpoint stores the order and the reference. Below ``min_partic
 engine keeps the rows as they are (its particle data fit in the caches: the order does not
 pay, see docs/performance.md).
 
-What moves. A reorder (:func:`permute`) moves every per-particle field of
+What moves. A reorder (:class:`RowPermutation`, one kernel) moves every per-particle field of
 :class:`~taichigran.engine.state.ParticleState` (kinematics, forces, kick factors, orientation
 and rotation integrals, wall histories and their masks) and the Verlet list: rows move with
 their particle, partner indices are renamed, and a pair whose owner (the lower index) changes
 hands its shear history to the new owner's slot with the sign flipped (the history of the pair
-seen from the other sphere is -s). The list is then rebuilt before the next force evaluation.
+seen from the other sphere is -s); the rows are sorted by partner and their mirror slots found, as
+``NeighborList.load`` leaves them. The list is then rebuilt before the next force evaluation.
 The next step computes the same physics; its sums run in another order, so results differ at
 round-off (never more: a test compares runs with and without reordering).
 """
@@ -42,7 +43,7 @@ from .state import SCALAR_FIELDS, VECTOR_FIELDS
 
 ORDER_CELL_DIAMETERS = 1.0  # edge of the ordering cells, in largest particle diameters
 
-PARTICLE_FIELDS = VECTOR_FIELDS + SCALAR_FIELDS + ("orientation", "kick", "wall_shear", "wall_sheared")
+vec3 = ti.types.vector(3, ti.f64)
 
 
 @dataclass(frozen=True)
@@ -95,42 +96,94 @@ class ParticleOrder:
         self.reorders += 1
 
 
-def permute(state, nlist, order: np.ndarray) -> None:
-    """Move the particles of ``state`` (a ParticleState) and ``nlist`` (a NeighborList) so that
-    new row k holds the particle of old row order[k] (module docstring); requests a rebuild."""
-    order = np.asarray(order, dtype=np.int64)
-    for name in PARTICLE_FIELDS:
-        f = getattr(state, name)
-        f.from_numpy(np.ascontiguousarray(f.to_numpy()[order]))
-    nlist.load(permuted_neighbors(nlist.to_numpy(), nlist.mirror.to_numpy(), order))
+@ti.data_oriented
+class RowPermutation:
+    """The reorder of ``state`` (a ParticleState) and ``nlist`` (a NeighborList), in one kernel
+    (module docstring): new row a holds the particle of old row ``order[a]``.
 
+    Fields: ``order`` (N,) i32 and its inverse ``new_row``. Every value is moved through a
+    scratch that the step does not need between two force evaluations: the pushed torques
+    (``nlist.pushed_torque``, (N, capacity) vec3, written before they are read), so a reorder
+    adds only these two integers per particle."""
 
-def permuted_neighbors(arrays: dict, mirror: np.ndarray, order: np.ndarray) -> dict:
-    """The :meth:`NeighborList.to_numpy <taichigran.engine.neighbors.NeighborList.to_numpy>`
-    arrays (with the ``mirror`` slots (N, capacity)) of the rows permuted by ``order`` (new row
-    k = old row order[k]): partners renamed, each owned slot holding its pair's history as seen
-    by the new owner (flipped where the owner changed), the partner slots zero (they hold pushed
-    forces, written before they are read). Rows come out unsorted; ``NeighborList.load`` sorts."""
-    n, capacity = arrays["partner"].shape
-    new_row = np.empty(n, dtype=np.int64)
-    new_row[order] = np.arange(n)
-    partner = arrays["partner"].astype(np.int64)
-    count = arrays["count"].astype(np.int64)
-    shear = arrays["shear"]
-    listed = np.arange(capacity)[None, :] < count[:, None]
-    j = np.where(listed, partner, 0)
-    i = np.arange(n)[:, None]
-    owned_before = listed & (j > i)
-    owned_after = listed & (new_row[j] > new_row[i])
-    flipped = -shear[j, np.where(listed, mirror, 0)]  # the partner's owned slot of the pair
-    history = np.where(owned_after[..., None], np.where(owned_before[..., None], shear, flipped), 0.0)
-    return {
-        "partner": np.where(listed, new_row[j], 0)[order].astype(np.int32),
-        "shear": history[order],
-        "count": count[order].astype(np.int32),
-        "x_ref": arrays["x_ref"][order],
-        "flags": arrays["flags"],
-    }
+    def __init__(self, state, nlist):
+        self.state = state
+        self.nlist = nlist
+        self.n = n = state.n
+        assert nlist.capacity >= state.wall_shear.shape[1], "the scratch row holds a particle's wall histories"
+        self.order = ti.field(ti.i32, shape=n)
+        self.new_row = ti.field(ti.i32, shape=n)
+        self.scratch = nlist.pushed_torque
+        self.vectors = tuple(getattr(state, name) for name in VECTOR_FIELDS + ("orientation", "kick")) + (nlist.x_ref,)
+        self.scalars = tuple(getattr(state, name) for name in SCALAR_FIELDS + ("wall_sheared",)) + (nlist.count,)
+
+    def apply(self, order: np.ndarray) -> None:
+        """Permute the rows (order (N,) ints, a permutation of 0..N-1); requests a list rebuild."""
+        self.order.from_numpy(np.asarray(order, dtype=np.int32))
+        self._permute()
+        self.nlist.request_rebuild()
+
+    @ti.kernel
+    def _permute(self):
+        nl = self.nlist
+        for a in range(self.n):
+            self.new_row[self.order[a]] = a
+        # the list, in the old rows: each listed slot's history as its new owner sees it (the
+        # pair's history seen from the other sphere is -s) to the scratch, the partner renamed
+        # into its mirror slot (each slot reads only its own mirror: no race)
+        for i, k in ti.ndrange(self.n, nl.capacity):
+            history = vec3(0.0)
+            renamed = 0
+            if k < nl.count[i]:
+                j = nl.partner[i, k]
+                renamed = self.new_row[j]
+                if renamed > self.new_row[i]:
+                    history = nl.shear_history[i, k] if j > i else -nl.shear_history[j, nl.mirror[i, k]]
+            self.scratch[i, k] = history
+            nl.mirror[i, k] = renamed
+        for a, k in ti.ndrange(self.n, nl.capacity):
+            nl.partner[a, k] = nl.mirror[self.order[a], k]
+            nl.shear_history[a, k] = self.scratch[self.order[a], k]
+        # the per-particle fields, one at a time through the scratch
+        for f in ti.static(self.vectors):
+            for i in range(self.n):
+                for c in ti.static(range(f.n)):
+                    self.scratch[i, c // 3][c % 3] = f[i][c]
+            for a in range(self.n):
+                for c in ti.static(range(f.n)):
+                    f[a][c] = self.scratch[self.order[a], c // 3][c % 3]
+        for f in ti.static(self.scalars):
+            for i in range(self.n):
+                self.scratch[i, 0][0] = ti.cast(f[i], ti.f64)
+            for a in range(self.n):
+                f[a] = ti.cast(self.scratch[self.order[a], 0][0], f.dtype)
+        for i, w in self.state.wall_shear:
+            self.scratch[i, w] = self.state.wall_shear[i, w]
+        for a, w in self.state.wall_shear:
+            self.state.wall_shear[a, w] = self.scratch[self.order[a], w]
+        # each row sorted by partner (as a rebuild leaves it), empty slots zero, then the mirrors
+        for a in range(self.n):
+            count = nl.count[a]
+            for k in range(1, count):
+                j = nl.partner[a, k]
+                s = nl.shear_history[a, k]
+                q = k
+                while q > 0 and nl.partner[a, q - 1] > j:
+                    nl.partner[a, q] = nl.partner[a, q - 1]
+                    nl.shear_history[a, q] = nl.shear_history[a, q - 1]
+                    q -= 1
+                nl.partner[a, q] = j
+                nl.shear_history[a, q] = s
+            first = count
+            for k in range(nl.capacity):
+                if k >= count:
+                    nl.partner[a, k] = 0
+                    nl.shear_history[a, k] = vec3(0.0)
+                elif nl.partner[a, k] > a:
+                    first = ti.min(first, k)
+            nl.first_owned[a] = first
+        for a in range(self.n):
+            nl.find_mirrors(a)
 
 
 @ti.data_oriented

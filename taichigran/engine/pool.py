@@ -17,7 +17,7 @@ from .diagnostics import Diagnostics
 from .extra_forces import ExtraForceTerms
 from .gpu_schedule import PerStepSchedule
 from .neighbors import NeighborList
-from .ordering import Locality
+from .ordering import Locality, RowPermutation
 from .state import ParticleState
 from .step import StepOperations
 
@@ -53,7 +53,7 @@ class Engine:
 
     state, nlist, motion, gravity; extra (the compiled extra force terms); ops (the step
     operations and their fields); worker_schedule (the CPU schedule); per_step_schedule (the
-    per-step kernels); diagnostics; locality (the order's decay measure).
+    per-step kernels); diagnostics; locality (the order's decay measure); permutation (the reorder).
     """
 
     def __init__(self, n, box, grid, motion, gravity, extra_forces=()):
@@ -69,6 +69,7 @@ class Engine:
         self.per_step_schedule = PerStepSchedule(self.ops)
         self.diagnostics = Diagnostics(self.ops)
         self.locality = Locality(self.state, self.nlist)
+        self.permutation = RowPermutation(self.state, self.nlist)
         self.key = None
 
     def reset(self) -> None:

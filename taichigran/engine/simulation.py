@@ -53,7 +53,7 @@ from .cpu_schedule import MAX_WORKERS, PARTICLES_PER_WORKER
 from .forces import ForceParameters
 from .gravity import ConstantGravity, FunctionGravity, GravitySchedule, PiecewiseGravity, load_function, schedule_points
 from .motions import BUILT_IN, kind_parameters, load_motion
-from .ordering import ParticleOrder, ReorderPolicy, engine_order, permute
+from .ordering import ParticleOrder, ReorderPolicy, engine_order
 from .runtime import init_taichi
 
 
@@ -327,12 +327,14 @@ class Simulation:
         if self._order.reference_spread <= 0:
             self._order.reference_spread = spread
         elif spread > self.reorder_policy.decay * self._order.reference_spread:
-            self._reorder()
+            self.reorder()
 
-    def _reorder(self) -> None:
-        """Put the rows in the engine's order, moving every per-particle field and contact history."""
+    def reorder(self) -> None:
+        """Put the rows in the engine's spatial order now, moving every per-particle field and
+        contact history (the engine does this by itself, :class:`~taichigran.engine.ordering.ReorderPolicy`);
+        the particles' ids and the physics do not change."""
         order = engine_order(self.state.position.to_numpy(), self.state.radius.to_numpy())
-        permute(self.state, self.nlist, order)
+        self._engine.permutation.apply(order)
         self._order.moved(order)
 
     @property

@@ -92,17 +92,59 @@ def test_bench_from_a_lammps_data_file_in_each_order_and_after_shaking(tmp_path)
         case = result["cases"][0]
         assert case["n"] == 60 and case["steps"] == STEPS
         after = case["after_shaking"]
-        assert after["shaken_s"] == 2e-6 and after["ms_per_step"] > 0
+        assert after["shaken_s"] == pytest.approx(2e-6, rel=1e-12) and after["ms_per_step"] > 0
         assert case["steps_run"] == WARMUP + STEPS  # the steps timed at the start of shaking
-        assert after["steps_run"] == WARMUP + STEPS + 20 + STEPS  # then shaken (20 dt) and timed again
+        # shaken 2 steps of 1e-6 s, continued at the bench's 1e-7 s from 20 steps on its clock
+        assert after["steps_run"] == 20 + WARMUP + STEPS
+        assert ("resorted_ms_per_step" in after) == (order == "shuffled")  # as-is: the reordering is off
         assert f"order {order}" in stdout and "after 2e-06 s of shaking" in stdout
+        assert "shaking the bed 2e-06 s" in stdout  # once per packing and order: then cached
+    _, stdout = run_bench(tmp_path, "--from", str(tmp_path / "bed.data"), "--order", "as-is", "--xmu", "0",
+                          "--rounds", "1", "--shaken", "2e-6")
+    assert "shaking the bed" not in stdout
+
+
+def test_a_shaken_checkpoint_continues_at_the_bench_time_step_with_the_same_state_and_container():
+    """--shaken's state: shaken at dt 1e-6 s (rows reordered), then taken over by a simulation at
+    1e-7 s: the same particles, spins and histories, id for id, and the same container phase."""
+    import numpy as np
+
+    from taichigran import Simulation, bench
+    from taichigran.engine.ordering import ReorderPolicy
+
+    base = bench.settled_packing(300, threads=1, log=lambda m: None)
+    packing = bench.ordered(base, "shuffled")
+    n = len(packing["radius"])
+    cfg = bench.bench_config(n, float(packing["box"][0]), float(packing["box"][2]), 0.1, threads=1)
+    policy = ReorderPolicy(check_steps=5, decay=0.0, min_particles=0)  # reorder at every second check
+    shaker = Simulation(bench.bench_config(n, float(packing["box"][0]), float(packing["box"][2]), 0.0, dt=1e-6, threads=1))
+    shaker.reorder_policy = policy
+    shaker.set_state(position=packing["position"], radius=packing["radius"])
+    shaker.start_shaking()
+    shaker.step(30)
+    ck = dict(shaker.get_checkpoint(), **{"bench/shake_dt": 1e-6})
+    assert shaker.reorders >= 1
+    sim = Simulation(cfg)
+    bench.continue_shaken(sim, ck, 0.1)
+    a, b = shaker.get_state(), sim.get_state()
+    for k in ("position", "velocity", "angular_velocity", "orientation"):
+        np.testing.assert_array_equal(a[k], b[k], err_msg=k)
+    np.testing.assert_array_equal(sim.particle_ids, shaker.particle_ids)
+    assert sim.shaking_steps == 300 and sim.shaking_time == pytest.approx(shaker.shaking_time, rel=1e-12)
+    assert sim.container_offset() == pytest.approx(shaker.container_offset(), rel=1e-9, abs=1e-15)
+    assert sim.container_velocity() == pytest.approx(shaker.container_velocity(), rel=1e-9)
+    assert sim.cfg.contact.xmu == sim.cfg.wall.xmu == 0.1
+    sim.step(10)  # and it runs on
+    assert np.all(np.isfinite(sim.get_state()["position"]))
+    shaker.close()
+    sim.close()
 
 
 @pytest.mark.parametrize("option, value, message", [("--xmu", "zero", "--xmu"), ("--rounds", "0", "--rounds"),
                                                     ("--lammps-skin", "0", "--lammps-skin"),
                                                     ("--scaling", "1", "--n >= 2"),
                                                     ("--from", "no-such-bed.data", "--from"),
-                                                    ("--shaken", "-1", "--shaken")])
+                                                    ("--shaken", "-1", "--shaken"), ("--shake-dt", "0", "--shake-dt")])
 def test_bench_rejects_bad_options(tmp_path, option, value, message):
     proc = subprocess.run([sys.executable, "-m", "taichigran", "bench", option, value],
                           capture_output=True, text=True, timeout=120)

@@ -14,6 +14,7 @@ from taichigran.io.checkpoint import Checkpoint, load_checkpoint, save_checkpoin
 from support.agreement import assert_round_off, state_errors
 from support.dem_numpy import ReferenceDEM
 from support.engine_cases import frictional_pile
+from support.reorder_numpy import PARTICLE_FIELDS, permute_numpy
 from support.small_box import small_box
 
 #: reorder small systems, check often: every second check reorders (the first one after a
@@ -104,6 +105,46 @@ def test_a_reorder_moves_the_contact_histories_with_their_pairs():
     assert np.array_equal(without.particle_ids, np.arange(without.n))
     assert np.abs(without.nlist.shear_history.to_numpy()).max() > 0  # there were histories to move
     assert_round_off(state_errors(a, b, with_order.cfg.box.size[0]))
+
+
+def _engine_arrays(sim) -> dict:
+    """Every per-particle field and every array of the list, in row order (the owned slots'
+    histories only: the others hold pushed forces, written before they are read)."""
+    nl = sim.nlist
+    out = {name: getattr(sim.state, name).to_numpy() for name in PARTICLE_FIELDS}
+    out.update({f"list/{k}": v for k, v in nl.to_numpy().items() if k != "shear"})
+    partner, count = out["list/partner"], out["list/count"]
+    slots = np.arange(nl.capacity)[None, :]
+    owned = (slots < count[:, None]) & (partner > np.arange(sim.n)[:, None])
+    out["list/owned_shear"] = np.where(owned[..., None], nl.shear_history.to_numpy(), 0.0)
+    out["list/mirror"] = np.where(slots < count[:, None], nl.mirror.to_numpy(), 0)
+    out["list/first_owned"] = nl.first_owned.to_numpy()
+    return out
+
+
+@pytest.mark.parametrize("order_kind", ["random", "spatial"])
+def test_the_reorder_kernel_equals_the_numpy_reorder_bitwise(order_kind):
+    """RowPermutation (one kernel) against the reorder written in numpy from its definition
+    (tests/support/reorder_numpy.py) on a frictional pile with pair and wall histories: every
+    field and list array bitwise equal after the move, and 200 more steps bitwise the same."""
+    sims = [shuffled_pile(reordering=False) for _ in range(2)]
+    for sim in sims:
+        run(sim, [300])
+    before = _engine_arrays(sims[0])
+    assert np.abs(before["list/owned_shear"]).max() > 0 and np.abs(before["wall_shear"]).max() > 0
+    x = sims[0].state.position.to_numpy()
+    order = (np.random.default_rng(2).permutation(sims[0].n) if order_kind == "random"
+             else engine_order(x, sims[0].state.radius.to_numpy()))
+    sims[0]._engine.permutation.apply(order)
+    permute_numpy(sims[1].state, sims[1].nlist, order)
+    for sim in sims:
+        sim._order.moved(order)
+    a, b = _engine_arrays(sims[0]), _engine_arrays(sims[1])
+    for k in a:
+        np.testing.assert_array_equal(a[k], b[k], err_msg=k)
+    np.testing.assert_array_equal(a["position"], before["position"][order])
+    assert sims[0].nlist.rebuild_requested
+    assert_same(run(sims[0], [200]), run(sims[1], [200]))
 
 
 def test_a_checkpoint_from_before_the_order_is_loaded_and_reordered():
