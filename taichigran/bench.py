@@ -294,13 +294,14 @@ def time_engine(packing: dict, xmu: float, steps: int, warmup: int, arch: str, t
         sim.step(warmup)
         late = _timed_steps(sim, steps)
         after = {"shaken_s": float(shaken_state["shaking_steps"]) * float(shaken_state["bench/shake_dt"]),
-                 "ms_per_step": 1e3 * late / steps, "steps_run": int(sim.shaking_steps),
+                 "steps": steps, "seconds": late, "ms_per_step": 1e3 * late / steps, "steps_run": int(sim.shaking_steps),
                  "reorders_while_timed": sim.reorders - reorders,
                  "shaking_reorders": int(shaken_state["order/reorders"])}
         if reordering:
             sim.reorder()
             sim.step(warmup)
-            after["resorted_ms_per_step"] = 1e3 * _timed_steps(sim, steps) / steps
+            after["resorted_seconds"] = _timed_steps(sim, steps)
+            after["resorted_ms_per_step"] = 1e3 * after["resorted_seconds"] / steps
         after = {"after_shaking": after}
     result = {
         "engine": "taichigran", "n": n, "xmu": xmu, "steps": steps, "steps_run": steps_run, "seconds": elapsed,
@@ -350,6 +351,22 @@ def combine_rounds(runs: list) -> dict:
     return out
 
 
+def combine_after(rounds: list, start_ms: list) -> dict:
+    """The ``after_shaking`` of a case from those of its rounds (each timed right after the
+    round at the start of shaking, ``start_ms`` [ms/step]): totals, and per round the ms/step
+    and its ratio to the start's."""
+    out = dict(rounds[-1])
+    steps = sum(a["steps"] for a in rounds)
+    out.update(steps=steps, seconds=sum(a["seconds"] for a in rounds),
+               round_ms_per_step=[a["ms_per_step"] for a in rounds],
+               round_ratios=[a["ms_per_step"] / m for a, m in zip(rounds, start_ms)])
+    out["ms_per_step"] = 1e3 * out["seconds"] / steps
+    out["steps_run"] = [a["steps_run"] for a in rounds]
+    if "resorted_seconds" in out:
+        out["resorted_ms_per_step"] = 1e3 * sum(a["resorted_seconds"] for a in rounds) / steps
+    return out
+
+
 def peak_rss_bytes() -> int:
     return resource.getrusage(resource.RUSAGE_SELF).ru_maxrss * 1024
 
@@ -382,8 +399,7 @@ def run_cases(packing: dict, xmus, steps: int, warmup: int, rounds: int, arch: s
         plan = round_steps(steps, rounds)
         what = f"xmu = {xmu:g}: rounds (setup, warm-up, timed steps{', then LAMMPS' if lammps_skin is not None else ''})"
         for r, k in track(list(enumerate(plan)), what):
-            ours = time_engine(packing, xmu, k, warmup, arch, threads, reordering=reordering,
-                               shaken_state=shaken_state if r == len(plan) - 1 else None)
+            ours = time_engine(packing, xmu, k, warmup, arch, threads, reordering=reordering, shaken_state=shaken_state)
             ours_rounds.append(ours)
             if hook:
                 hook_rounds.append(time_engine(packing, xmu, k, warmup, arch, threads, keep_state=False, hook=hook,
@@ -392,6 +408,8 @@ def run_cases(packing: dict, xmus, steps: int, warmup: int, rounds: int, arch: s
                 lammps_rounds.append(time_lammps(ours, k, warmup, lammps_threads,
                                                  lammps_skin * ours["cfg"].particles.diameter))
         row = combine_rounds(ours_rounds)
+        if shaken_state is not None:
+            row["after_shaking"] = combine_after([o["after_shaking"] for o in ours_rounds], row["round_ms_per_step"])
         if lammps_rounds:
             theirs = combine_rounds(lammps_rounds)
             row["lammps"] = theirs

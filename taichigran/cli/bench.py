@@ -120,11 +120,13 @@ def run(args) -> int:
                           f"(rounds: {', '.join(f'{v:.3f}' for v in row['round_ms_per_step'])} ms/step)")
         if "after_shaking" in row:
             a = row["after_shaking"]
-            resorted = (f", {a['resorted_ms_per_step']:.3f} with the rows sorted afresh"
+            resorted = (f"; {a['resorted_ms_per_step']:.3f} with the rows sorted afresh"
                         if "resorted_ms_per_step" in a else "")
-            console.print(f"xmu = {row['xmu']:g}: {a['ms_per_step']:.3f} ms/step after {a['shaken_s']:g} s of shaking "
-                          f"({a['ms_per_step'] / row['round_ms_per_step'][-1]:.2f}x the last round at its start, "
-                          f"{row['round_ms_per_step'][-1]:.3f}; {a['shaking_reorders']} reorders while shaking{resorted})")
+            console.print(f"xmu = {row['xmu']:g}: {a['ms_per_step']:.3f} ms/step after {a['shaken_s']:g} s of shaking, "
+                          f"{row['ms_per_step']:.3f} at its start; per round "
+                          + ", ".join(f"{q:.2f}x" for q in a["round_ratios"])
+                          + f" (median {float(np.median(a['round_ratios'])):.2f}x); "
+                          f"{a['shaking_reorders']} reorders while shaking{resorted}")
     if args.vs_lammps and args.rounds > 1:
         for row in (r for r in rows if "round_ratios" in r):
             console.print(f"xmu = {row['xmu']:g}: speed-up per round " +
