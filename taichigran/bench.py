@@ -284,7 +284,9 @@ def time_engine(packing: dict, xmu: float, steps: int, warmup: int, arch: str, t
     sim.step(1)
     t_compile = time.perf_counter() - t0
     sim.step(max(0, warmup - 1))
+    rebuilds = sim.nlist.rebuilds
     elapsed = _timed_steps(sim, steps)
+    rebuilds = sim.nlist.rebuilds - rebuilds
     state = sim.get_state() if keep_state else None
     steps_run = int(sim.shaking_steps)
     after = {}
@@ -292,10 +294,12 @@ def time_engine(packing: dict, xmu: float, steps: int, warmup: int, arch: str, t
         continue_shaken(sim, shaken_state, xmu)
         reorders = sim.reorders
         sim.step(warmup)
+        late_rebuilds = sim.nlist.rebuilds
         late = _timed_steps(sim, steps)
+        late_rebuilds = sim.nlist.rebuilds - late_rebuilds
         after = {"shaken_s": float(shaken_state["shaking_steps"]) * float(shaken_state["bench/shake_dt"]),
                  "steps": steps, "seconds": late, "ms_per_step": 1e3 * late / steps, "steps_run": int(sim.shaking_steps),
-                 "reorders_while_timed": sim.reorders - reorders,
+                 "reorders_while_timed": sim.reorders - reorders, "rebuilds_while_timed": late_rebuilds,
                  "shaking_reorders": int(shaken_state["order/reorders"])}
         if reordering:
             sim.reorder()
@@ -309,7 +313,7 @@ def time_engine(packing: dict, xmu: float, steps: int, warmup: int, arch: str, t
         "particle_steps_per_s": n * steps / elapsed,
         "simulated_s_per_hour": 3600.0 / (elapsed / steps) * cfg.run.dt, "dt": cfg.run.dt,
         "schedule": f"{sim.workers} workers" if sim.workers else "per-step kernels", "backend": sim.device["backend"],
-        "bytes_per_particle": field_bytes(sim) / n, "rebuilds": sim.nlist.rebuilds, "skin": cfg.skin,
+        "bytes_per_particle": field_bytes(sim) / n, "rebuilds_while_timed": rebuilds, "skin": cfg.skin,
         "contacts_per_particle": sim.coordination_number(), "state": state, "cfg": cfg, "hook": hook, **after,
     }
     sim.close()
@@ -348,6 +352,8 @@ def combine_rounds(runs: list) -> dict:
                round_steps=[r["steps"] for r in runs], round_steps_run=[r["steps_run"] for r in runs])
     if "compile_and_setup_s" in runs[0]:
         out["compile_and_setup_s"] = runs[0]["compile_and_setup_s"]
+    if "rebuilds_while_timed" in runs[0]:
+        out["rebuilds_while_timed"] = sum(r["rebuilds_while_timed"] for r in runs)
     return out
 
 
@@ -362,6 +368,7 @@ def combine_after(rounds: list, start_ms: list) -> dict:
                round_ratios=[a["ms_per_step"] / m for a, m in zip(rounds, start_ms)])
     out["ms_per_step"] = 1e3 * out["seconds"] / steps
     out["steps_run"] = [a["steps_run"] for a in rounds]
+    out["rebuilds_while_timed"] = sum(a["rebuilds_while_timed"] for a in rounds)
     if "resorted_seconds" in out:
         out["resorted_ms_per_step"] = 1e3 * sum(a["resorted_seconds"] for a in rounds) / steps
     return out

@@ -126,7 +126,8 @@ def run(args) -> int:
                           f"{row['ms_per_step']:.3f} at its start; per round "
                           + ", ".join(f"{q:.2f}x" for q in a["round_ratios"])
                           + f" (median {float(np.median(a['round_ratios'])):.2f}x); "
-                          f"{a['shaking_reorders']} reorders while shaking{resorted}")
+                          f"{a['shaking_reorders']} reorders while shaking{resorted}; neighbour-list rebuilds in "
+                          f"the timed steps: {a['rebuilds_while_timed']} after shaking, {row['rebuilds_while_timed']} at the start")
     if args.vs_lammps and args.rounds > 1:
         for row in (r for r in rows if "round_ratios" in r):
             console.print(f"xmu = {row['xmu']:g}: speed-up per round " +

@@ -97,6 +97,7 @@ def test_bench_from_a_lammps_data_file_in_each_order_and_after_shaking(tmp_path)
         # shaken 2 steps of 1e-6 s, continued at the bench's 1e-7 s from 20 steps on its clock
         assert after["steps_run"] == [20 + WARMUP + STEPS]  # one round
         assert after["round_ratios"] == [pytest.approx(after["ms_per_step"] / case["ms_per_step"])]
+        assert after["rebuilds_while_timed"] >= 0 and case["rebuilds_while_timed"] >= 0
         assert ("resorted_ms_per_step" in after) == (order == "shuffled")  # as-is: the reordering is off
         assert f"order {order}" in stdout and "after 2e-06 s of shaking" in stdout
         assert "shaking the bed 2e-06 s" in stdout  # once per packing and order: then cached
