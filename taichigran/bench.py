@@ -247,8 +247,8 @@ def shaken_checkpoint(packing: dict, shaken: float, shake_dt: float = SHAKE_DT, 
 def continue_shaken(sim, shaken_state: dict, xmu: float) -> None:
     """Put ``sim`` (a Simulation of the same packing, at its own dt) in the state of a
     :func:`shaken_checkpoint`: the same positions, velocities, spins, histories and row order,
-    its shaking clock at the same time (the steps rescaled to its dt), pair and wall friction
-    ``xmu``, the forces recomputed before its next step."""
+    its shaking clock at the same time (the steps rescaled to its dt, to the nearest step), pair
+    and wall friction ``xmu``, the forces recomputed before its next step."""
     ck = dict(shaken_state)
     steps = int(round(int(ck["shaking_steps"]) * float(ck["bench/shake_dt"]) / sim.dt))
     ck.update(step_count=steps, shaking_steps=steps, forces_valid=0)
