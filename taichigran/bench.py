@@ -15,13 +15,13 @@ taken as the container and its bed put on the floor. ``--order`` decides the ord
 engine gets the particles: ``sorted`` (default: sorted by the engine's own spatial order),
 ``shuffled`` (a random permutation; the engine then reorders as it does for any input) or
 ``as-is`` (the file's order, with the engine's reordering off, for comparison). ``--shaken S``
-adds, per friction coefficient, the speed after S simulated seconds of shaking (the bed mixed)
-beside the speed at the start of shaking: the bed is shaken once, frictionless, at ``--shake-dt``
-(default 1e-6 s, the time step of the paper's frictionless presets; S = 1 s at the bench's 1e-7 s
-would be 1e7 steps), with the engine's row order kept as in any run, and cached under
-~/.cache/taichigran (:func:`shaken_checkpoint`); each case then continues from that checkpoint
-at the bench's dt with its own friction, the rows as the shaken run left them (``after``), and
-again with the rows freshly sorted (``resorted``: what the order alone costs).
+adds, per friction coefficient, the speed after S simulated seconds of shaking beside the speed
+at the start of shaking: the bed is shaken once, frictionless, at ``--shake-dt`` (default 1e-6
+s, the time step of the paper's frictionless presets; S = 1 s at the bench's 1e-7 s would be 1e7
+steps), with the engine's row order kept as in any run, and cached under ~/.cache/taichigran
+(:func:`shaken_checkpoint`); each round then continues from that checkpoint at the bench's dt
+with the case's friction, the rows as the shaken run left them and again sorted afresh (what
+the order alone costs).
 
 The Verlet skin is a performance setting (the trajectory is bitwise the same for every skin):
 taichigran runs with its default (0.03 d), LAMMPS with ``--lammps-skin`` (default 0.1 d, which
