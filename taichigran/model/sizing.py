@@ -6,12 +6,24 @@ from ..config import Config
 from .stability import diameter_range
 
 
+#: Proven solutions of the Tammes problem: N points on a sphere cannot all be more than
+#: TAMMES_ANGLE[N] degrees apart (Fejes Toth 1943 for N <= 12; Robinson 1961 for N = 24; Musin
+#: and Tarasov 2012 and 2015 for N = 13, 14). The optimal angle does not grow with N, so more
+#: than N points cannot be either.
+TAMMES_ANGLE = {4: 109.4712206, 5: 90.0, 6: 90.0, 7: 77.8695421, 8: 74.8584922, 9: 70.5287794, 10: 66.1468220,
+                11: 63.4349488, 12: 63.4349488, 13: 57.1367031, 14: 55.6705700, 24: 43.6907671}
+
+
 def list_capacity(r_min: float, r_max: float, skin: float) -> int:
-    """Upper bound on the partners within r_i + r_j + skin of a sphere, from the solid angle:
-    two partners are at least 2 r_min apart (2 % overlap allowed) and at most
-    D = r_min + r_max + skin from the centre, so they subtend at least an angle alpha there, and
-    caps of half-angle alpha/2 fit at most 2 / (1 - cos(alpha/2)) times on the sphere. The
-    volume bound (disjoint balls of radius r_min within reach) is used where it is tighter."""
+    """Upper bound on the partners within r_i + r_j + skin of a sphere, plus two spare slots.
+
+    Two partners are at least 2 r_min apart (2 % overlap allowed) and at most
+    D = r_min + r_max + skin from the centre, so seen from it they are at least an angle alpha
+    apart. Their directions are then a spherical code of minimal angle alpha: fewer than N of
+    them where alpha exceeds the proven Tammes angle of N points (:data:`TAMMES_ANGLE`), and at
+    most 2 / (1 - cos(alpha/2)) by the area of the caps of half-angle alpha/2. The volume
+    bound (disjoint balls of radius r_min within reach) is used where it is tighter. For the
+    paper's spheres at a skin of 0.03 d, alpha = 56.8 degrees: at most 13 partners."""
     reach = 2.0 * r_max + skin + r_min
     volume_bound = int(math.ceil(0.75 * (reach / r_min) ** 3))
     sep = 2.0 * 0.98 * r_min
@@ -21,8 +33,11 @@ def list_capacity(r_min: float, r_max: float, skin: float) -> int:
     bound = volume_bound
     if num > 0:
         cos_alpha = 1.0 - num / (2.0 * far * far)
-        half = 0.5 * math.acos(max(-1.0, min(1.0, cos_alpha)))
-        bound = min(volume_bound, int(math.floor(2.0 / (1.0 - math.cos(half)))))
+        alpha = math.acos(max(-1.0, min(1.0, cos_alpha)))
+        bound = min(volume_bound, int(math.floor(2.0 / (1.0 - math.cos(0.5 * alpha)))))
+        impossible = [n for n, angle in TAMMES_ANGLE.items() if math.degrees(alpha) > angle]
+        if impossible:
+            bound = min(bound, min(impossible) - 1)
     return bound + 2
 
 
