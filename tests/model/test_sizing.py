@@ -24,7 +24,7 @@ def _min_angle_deg(directions):
 def test_the_tammes_angles_are_those_of_the_optimal_polyhedra():
     g = (1.0 + math.sqrt(5.0)) / 2.0
     icosahedron = [p for a, b in itertools.product((-1, 1), repeat=2) for p in ((0, a, b * g), (a, b * g, 0), (b * g, 0, a))]
-    octahedron = [v for k in range(3) for s in (-1, 1) for v in [tuple(s if i == k else 0 for i in range(3))]]
+    octahedron = [(1, 0, 0), (-1, 0, 0), (0, 1, 0), (0, -1, 0), (0, 0, 1), (0, 0, -1)]
     tetrahedron = [(1, 1, 1), (1, -1, -1), (-1, 1, -1), (-1, -1, 1)]
     assert _min_angle_deg(icosahedron) == pytest.approx(TAMMES_ANGLE[12], abs=1e-6)
     assert _min_angle_deg(octahedron) == pytest.approx(TAMMES_ANGLE[6], abs=1e-6)
