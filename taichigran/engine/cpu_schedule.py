@@ -240,7 +240,7 @@ class WorkerSchedule:
         m = 0
         for i in range(begin, end):
             d = 0
-            if self.nlist.count[i] > 0 and self.nlist.partner[i, 0] < begin:
+            if self.nlist.count[i] > 0 and self.nlist.partner[self.nlist.slot(i, 0)] < begin:
                 d = 1
             self.deferred[i] = d
             m += d

@@ -87,7 +87,7 @@ class Diagnostics:
             self.rotational_energy[None] += 0.5 * INERTIA_FACTOR * m * r * r * w.dot(w)
             touching = 0
             for k in range(self.nlist.count[i]):
-                j = self.nlist.partner[i, k]
+                j = self.nlist.partner[self.nlist.slot(i, k)]
                 d = self.state.position[i] - self.state.position[j]
                 rs = r + self.state.radius[j]
                 if d.dot(d) < rs * rs:

@@ -58,7 +58,7 @@ def owned_pair_forces(state: ti.template(), nlist: ti.template(), prm, i, dt, up
     vi = state.velocity[i]
     omega_ri = ri * state.angular_velocity[i]
     for k in range(nlist.first_owned[i], nlist.count[i]):  # the partners j > i
-        j = nlist.partner[i, k]
+        j = nlist.partner[nlist.slot(i, k)]
         delta_x = xi - state.position[j]
         rsq = delta_x[0] * delta_x[0] + delta_x[1] * delta_x[1] + delta_x[2] * delta_x[2]
         radsum = ri + state.radius[j]
@@ -69,16 +69,16 @@ def owned_pair_forces(state: ti.template(), nlist: ti.template(), prm, i, dt, up
             s = vec3(0.0)
             if touching:
                 fc, tor, s = pair_contact(state, prm, mi, vi, omega_ri, j, delta_x, rsq, radsum,
-                                          nlist.shear_history[i, k], dt, update_history, tangential)
+                                          nlist.shear_history[nlist.slot(i, k)], dt, update_history, tangential)
             tau -= ri * tor
-            nlist.pushed_torque[j, nlist.mirror[i, k]] = tor
-            nlist.shear_history[i, k] = s
+            nlist.pushed_torque[nlist.slot(j, nlist.mirror[nlist.slot(i, k)])] = tor
+            nlist.shear_history[nlist.slot(i, k)] = s
         else:
             fc, _, _ = pair_contact(state, prm, mi, vi, omega_ri, j, delta_x, rsq, radsum, vec3(0.0), dt,
                                     update_history, tangential)
             fc = ti.select(touching, fc, vec3(0.0))
         f += fc
-        nlist.pushed_force[j, nlist.mirror[i, k]] = fc
+        nlist.pushed_force[nlist.slot(j, nlist.mirror[nlist.slot(i, k)])] = fc
     state.force[i] = f
     state.torque[i] = tau
 
@@ -104,9 +104,9 @@ def pushed_pair_forces(state: ti.template(), nlist: ti.template(), i, f, tau, ta
     tau - r_i tor with the F and tor the owner pushed (zero for open contacts)."""
     ri = state.radius[i]
     for k in range(nlist.first_owned[i]):  # the partners j < i
-        f -= nlist.pushed_force[i, k]
+        f -= nlist.pushed_force[nlist.slot(i, k)]
         if ti.static(tangential):
-            tau -= ri * nlist.pushed_torque[i, k]
+            tau -= ri * nlist.pushed_torque[nlist.slot(i, k)]
     return f, tau
 
 

@@ -17,6 +17,15 @@ exactly when j lists i.
 
 The owner rewrites the history of every owned slot at each force evaluation (zero for an open
 contact), so an owned slot's history is zero exactly when its contact is open.
+
+Layout. A row has ``capacity`` slots (the proven bound of :func:`~taichigran.model.sizing.list_capacity`,
+15 for the paper's spheres), but a dense bed lists about 7 partners per sphere. The slot fields
+are therefore one-dimensional: the first ``primary`` slots of every row sit side by side, row
+after row, and the other slots of every row after them (:meth:`NeighborList.slot`). The slots a
+step touches are then dense in memory, and a row's first 8 vec3 fill three cache lines, where
+rows of 15 slots left the unused slots between them. This made the step 10-20 % faster on the
+bench's 20,000 spheres, and bitwise the same (docs/performance.md). ``rows`` and ``load_rows``
+give the slot fields as (N, capacity) numpy rows.
 """
 
 import numpy as np
@@ -25,6 +34,11 @@ import taichi as ti
 from ..errors import InputError
 
 vec3 = ti.types.vector(3, ti.f64)
+
+#: Slots per row in the list's primary block: a dense bed of the paper's spheres lists about 7
+#: partners per sphere at the default skin (at most 12), so the rows' slots that the step touches
+#: sit in three cache lines per vec3 field, without the rarely used slots between them.
+PRIMARY_SLOTS = 8
 
 # the entries of NeighborList.flags
 REBUILD_REQUESTED = 0  # 1: rebuild the list before the next force evaluation
@@ -39,10 +53,11 @@ class NeighborList:
     the list exact) and the Verlet list of ``n`` particles.
 
     lo, hi: grid corners [m] (3,); cutoff: the largest pair cutoff 2 r_max + skin [m];
-    skin [m]; capacity: partner slots per particle.
+    skin [m]; capacity: partner slots per particle; primary: the slots per row in the primary
+    block (:meth:`slot`).
     """
 
-    def __init__(self, n: int, lo, hi, cutoff: float, skin: float, capacity: int):
+    def __init__(self, n: int, lo, hi, cutoff: float, skin: float, capacity: int, primary: int = PRIMARY_SLOTS):
         self.n = int(n)
         self.capacity = int(capacity)
         self.skin = float(skin)
@@ -54,15 +69,20 @@ class NeighborList:
         self.lo = tuple(float(v) for v in lo)
         self.cell_size = tuple(float(v) for v in (hi - lo) / dims)
 
+        # the slots' physical layout (see slot()): the first `primary` slots of every row side by
+        # side, then the rest of every row
+        self.primary = min(self.capacity, int(primary))
+        self.overflow_width = self.capacity - self.primary
         fb = ti.FieldsBuilder()
         self.partner = ti.field(ti.i32)
         self.mirror = ti.field(ti.i32)
         self.shear_history = ti.Vector.field(3, ti.f64)  # [m], in the owner's slots (j > i)
         self.pushed_force = self.shear_history  # [N], in the partner's slots (j < i): the same field
         self.pushed_torque = ti.Vector.field(3, ti.f64)
-        fb.dense(ti.ij, (self.n, self.capacity)).place(self.partner, self.mirror)
-        fb.dense(ti.ij, (self.n, self.capacity)).place(self.shear_history)
-        fb.dense(ti.ij, (self.n, self.capacity)).place(self.pushed_torque)
+        slots = self.n * self.capacity
+        fb.dense(ti.i, slots).place(self.partner, self.mirror)
+        fb.dense(ti.i, slots).place(self.shear_history)
+        fb.dense(ti.i, slots).place(self.pushed_torque)
         self.count = ti.field(ti.i32)
         self.first_owned = ti.field(ti.i32)
         self.x_ref = ti.Vector.field(3, ti.f64)
@@ -103,12 +123,30 @@ class NeighborList:
         self.count.fill(0)
         self.request_rebuild()
 
+    def slot_indices(self) -> np.ndarray:
+        """(N, capacity) int64: the index in the slot fields of each row's slots (:meth:`slot`)."""
+        i = np.arange(self.n, dtype=np.int64)[:, None]
+        k = np.arange(self.capacity, dtype=np.int64)[None, :]
+        return np.where(k < self.primary, i * self.primary + k,
+                        self.n * self.primary + i * self.overflow_width + (k - self.primary))
+
+    def rows(self, field) -> np.ndarray:
+        """A slot field (partner, mirror, shear_history, pushed_force or pushed_torque) as
+        (N, capacity[, 3]) numpy rows."""
+        return field.to_numpy()[self.slot_indices()]
+
+    def load_rows(self, field, rows) -> None:
+        """Fill a slot field from (N, capacity[, 3]) rows."""
+        flat = np.empty((self.n * self.capacity,) + np.shape(rows)[2:], dtype=np.asarray(rows).dtype)
+        flat[self.slot_indices()] = rows
+        field.from_numpy(flat)
+
     def to_numpy(self) -> dict:
         """The list as numpy arrays (the checkpoint's ``neighbors/`` group): partner (N, capacity),
         shear (N, capacity, 3): the slots' vec3 (shear history or pushed force), count, x_ref, flags."""
         return {
-            "partner": self.partner.to_numpy(),
-            "shear": self.shear_history.to_numpy(),
+            "partner": self.rows(self.partner),
+            "shear": self.rows(self.shear_history),
             "count": self.count.to_numpy(),
             "x_ref": self.x_ref.to_numpy(),
             "flags": self.flags.to_numpy(),
@@ -129,11 +167,10 @@ class NeighborList:
         owned = (arrays["partner"] > ids) & (slots < count[:, None])
         first = np.where(owned.any(axis=1), owned.argmax(axis=1), count)
         self.first_owned.from_numpy(first.astype(np.int32))
-        fields = {"partner": self.partner, "shear": self.shear_history, "count": self.count, "x_ref": self.x_ref,
-                  "flags": self.flags}
-        for name, f in fields.items():
-            dtype = np.int32 if name in ("partner", "count", "flags") else np.float64
-            f.from_numpy(np.ascontiguousarray(arrays[name], dtype=dtype))
+        self.load_rows(self.partner, arrays["partner"].astype(np.int32))
+        self.load_rows(self.shear_history, arrays["shear"].astype(np.float64))
+        for name, f in {"count": self.count, "x_ref": self.x_ref, "flags": self.flags}.items():
+            f.from_numpy(np.ascontiguousarray(arrays[name], dtype=np.float64 if name == "x_ref" else np.int32))
         self._find_all_mirrors()
         self.request_rebuild()  # fresh reference positions and container offset (results do not change)
 
@@ -176,6 +213,14 @@ class NeighborList:
 
     # ---- Taichi side -----------------------------------------------------------------------
     @ti.func
+    def slot(self, i, k):
+        """The index in the slot fields (partner, mirror, shear_history, pushed_force,
+        pushed_torque) of slot k of row i: the first ``primary`` slots of all rows come first, row
+        after row, then the other slots of all rows, so that the slots a step touches are dense."""
+        return ti.select(k < self.primary, i * self.primary + k,
+                         self.n * self.primary + i * self.overflow_width + (k - self.primary))
+
+    @ti.func
     def moved_too_far(self, state: ti.template(), i, displacement):
         """1 when particle i moved more than skin/2 since the last build, relative to the container
         (displacement: the container's now, vec3 [m]), else 0: then the list must be rebuilt. Any
@@ -189,13 +234,13 @@ class NeighborList:
     def find_mirrors(self, i):
         """mirror[i, k] = the slot of i in the row of partner[i, k] (all rows must be built)."""
         for k in range(self.count[i]):
-            j = self.partner[i, k]
+            j = self.partner[self.slot(i, k)]
             m = 0
             for q in range(self.count[j]):
-                if self.partner[j, q] == i:
+                if self.partner[self.slot(j, q)] == i:
                     m = q
                     break
-            self.mirror[i, k] = m
+            self.mirror[self.slot(i, k)] = m
 
     @ti.kernel
     def _find_all_mirrors(self):
@@ -246,10 +291,10 @@ class NeighborList:
         history), insert the new ones in order; then the masks and first_owned[i]."""
         kept = 0
         for k in range(self.count[i]):
-            j = self.partner[i, k]
+            j = self.partner[self.slot(i, k)]
             if self.within_cutoff(state, i, j):
-                self.partner[i, kept] = j
-                self.shear_history[i, kept] = self.shear_history[i, k]
+                self.partner[self.slot(i, kept)] = j
+                self.shear_history[self.slot(i, kept)] = self.shear_history[self.slot(i, k)]
                 kept += 1
         filled = kept
         c0 = self.cell_coords(state.position[i])
@@ -275,18 +320,18 @@ class NeighborList:
         """Insert j into the sorted row i of `filled` partners unless it is there (it survived).
         Returns 1 if it was inserted; sets flags[OVERFLOWED] if the row was full."""
         pos = 0
-        while pos < filled and self.partner[i, pos] < j:
+        while pos < filled and self.partner[self.slot(i, pos)] < j:
             pos += 1
         inserted = 0
-        if pos == filled or self.partner[i, pos] != j:
+        if pos == filled or self.partner[self.slot(i, pos)] != j:
             if filled < self.capacity:
                 q = filled
                 while q > pos:
-                    self.partner[i, q] = self.partner[i, q - 1]
-                    self.shear_history[i, q] = self.shear_history[i, q - 1]
+                    self.partner[self.slot(i, q)] = self.partner[self.slot(i, q - 1)]
+                    self.shear_history[self.slot(i, q)] = self.shear_history[self.slot(i, q - 1)]
                     q -= 1
-                self.partner[i, pos] = j
-                self.shear_history[i, pos] = vec3(0.0)
+                self.partner[self.slot(i, pos)] = j
+                self.shear_history[self.slot(i, pos)] = vec3(0.0)
                 inserted = 1
             else:
                 self.flags[OVERFLOWED] = 1
@@ -298,7 +343,7 @@ class NeighborList:
         first = self.count[i]
         touching = 0
         for k in range(self.count[i]):
-            j = self.partner[i, k]
+            j = self.partner[self.slot(i, k)]
             if j > i:
                 first = ti.min(first, k)
             d = state.position[i] - state.position[j]

@@ -103,7 +103,7 @@ class RowPermutation:
 
     Fields: ``order`` (N,) i32 and its inverse ``new_row``. Every value is moved through a
     scratch that the step does not need between two force evaluations: the pushed torques
-    (``nlist.pushed_torque``, (N, capacity) vec3, written before they are read), so a reorder
+    (``nlist.pushed_torque``, a vec3 per slot of the N rows, written before they are read), so a reorder
     adds only these two integers per particle."""
 
     def __init__(self, state, nlist):
@@ -135,51 +135,51 @@ class RowPermutation:
             history = vec3(0.0)
             renamed = 0
             if k < nl.count[i]:
-                j = nl.partner[i, k]
+                j = nl.partner[nl.slot(i, k)]
                 renamed = self.new_row[j]
                 if renamed > self.new_row[i]:
-                    history = nl.shear_history[i, k] if j > i else -nl.shear_history[j, nl.mirror[i, k]]
-            self.scratch[i, k] = history
-            nl.mirror[i, k] = renamed
+                    history = nl.shear_history[nl.slot(i, k)] if j > i else -nl.shear_history[nl.slot(j, nl.mirror[nl.slot(i, k)])]
+            self.scratch[nl.slot(i, k)] = history
+            nl.mirror[nl.slot(i, k)] = renamed
         for a, k in ti.ndrange(self.n, nl.capacity):
-            nl.partner[a, k] = nl.mirror[self.order[a], k]
-            nl.shear_history[a, k] = self.scratch[self.order[a], k]
+            nl.partner[nl.slot(a, k)] = nl.mirror[nl.slot(self.order[a], k)]
+            nl.shear_history[nl.slot(a, k)] = self.scratch[nl.slot(self.order[a], k)]
         # the per-particle fields, one at a time through the scratch
         for f in ti.static(self.vectors):
             for i in range(self.n):
                 for c in ti.static(range(f.n)):
-                    self.scratch[i, c // 3][c % 3] = f[i][c]
+                    self.scratch[nl.slot(i, c // 3)][c % 3] = f[i][c]
             for a in range(self.n):
                 for c in ti.static(range(f.n)):
-                    f[a][c] = self.scratch[self.order[a], c // 3][c % 3]
+                    f[a][c] = self.scratch[nl.slot(self.order[a], c // 3)][c % 3]
         for f in ti.static(self.scalars):
             for i in range(self.n):
-                self.scratch[i, 0][0] = ti.cast(f[i], ti.f64)
+                self.scratch[nl.slot(i, 0)][0] = ti.cast(f[i], ti.f64)
             for a in range(self.n):
-                f[a] = ti.cast(self.scratch[self.order[a], 0][0], f.dtype)
+                f[a] = ti.cast(self.scratch[nl.slot(self.order[a], 0)][0], f.dtype)
         for i, w in self.state.wall_shear:
-            self.scratch[i, w] = self.state.wall_shear[i, w]
+            self.scratch[nl.slot(i, w)] = self.state.wall_shear[i, w]
         for a, w in self.state.wall_shear:
-            self.state.wall_shear[a, w] = self.scratch[self.order[a], w]
+            self.state.wall_shear[a, w] = self.scratch[nl.slot(self.order[a], w)]
         # each row sorted by partner (as a rebuild leaves it), empty slots zero, then the mirrors
         for a in range(self.n):
             count = nl.count[a]
             for k in range(1, count):
-                j = nl.partner[a, k]
-                s = nl.shear_history[a, k]
+                j = nl.partner[nl.slot(a, k)]
+                s = nl.shear_history[nl.slot(a, k)]
                 q = k
-                while q > 0 and nl.partner[a, q - 1] > j:
-                    nl.partner[a, q] = nl.partner[a, q - 1]
-                    nl.shear_history[a, q] = nl.shear_history[a, q - 1]
+                while q > 0 and nl.partner[nl.slot(a, q - 1)] > j:
+                    nl.partner[nl.slot(a, q)] = nl.partner[nl.slot(a, q - 1)]
+                    nl.shear_history[nl.slot(a, q)] = nl.shear_history[nl.slot(a, q - 1)]
                     q -= 1
-                nl.partner[a, q] = j
-                nl.shear_history[a, q] = s
+                nl.partner[nl.slot(a, q)] = j
+                nl.shear_history[nl.slot(a, q)] = s
             first = count
             for k in range(nl.capacity):
                 if k >= count:
-                    nl.partner[a, k] = 0
-                    nl.shear_history[a, k] = vec3(0.0)
-                elif nl.partner[a, k] > a:
+                    nl.partner[nl.slot(a, k)] = 0
+                    nl.shear_history[nl.slot(a, k)] = vec3(0.0)
+                elif nl.partner[nl.slot(a, k)] > a:
                     first = ti.min(first, k)
             nl.first_owned[a] = first
         for a in range(self.n):
@@ -212,7 +212,7 @@ class Locality:
             spread = ti.cast(0, ti.i64)
             pairs = ti.cast(0, ti.i64)
             for k in range(self.nlist.first_owned[i], self.nlist.count[i]):
-                j = self.nlist.partner[i, k]
+                j = self.nlist.partner[self.nlist.slot(i, k)]
                 d = self.state.position[i] - self.state.position[j]
                 rs = self.state.radius[i] + self.state.radius[j]
                 if d.dot(d) < rs * rs:

@@ -24,7 +24,7 @@ def test_same_seed_same_trajectory_whatever_the_step_split_and_schedule():
 def test_history_survives_forced_rebuilds():
     ref = frictional_pile()
     ref.step(2000)
-    shear = ref.nlist.shear_history.to_numpy()
+    shear = ref.nlist.rows(ref.nlist.shear_history)
     assert np.abs(shear).max() > 0  # there are sheared contacts to keep
     ref.step(2000)
 
@@ -53,7 +53,7 @@ def test_trajectory_does_not_depend_on_the_skin_and_checkpoints_move_between_ski
     skins = (0.1 * d, 0.03 * d)
     ref = frictional_pile(**{"neighbor.skin": skins[0]})
     ref.step(2000)
-    assert np.abs(ref.nlist.shear_history.to_numpy()).max() > 0  # histories to carry over
+    assert np.abs(ref.nlist.rows(ref.nlist.shear_history)).max() > 0  # histories to carry over
     ref.step(2000)
     other = frictional_pile(**{"neighbor.skin": skins[1]})
     assert other.nlist.capacity < ref.nlist.capacity
@@ -78,10 +78,10 @@ def test_pair_slots_owner_history_and_pushes():
     sim.settle()
     sim.step(2000)
     nl = sim.nlist.to_numpy()
-    mirror = sim.nlist.mirror.to_numpy()
-    history = sim.nlist.shear_history.to_numpy()  # the owner's slots
-    pushed_force = sim.nlist.pushed_force.to_numpy()  # the partner's slots
-    pushed_torque = sim.nlist.pushed_torque.to_numpy()
+    mirror = sim.nlist.rows(sim.nlist.mirror)
+    history = sim.nlist.rows(sim.nlist.shear_history)  # the owner's slots
+    pushed_force = sim.nlist.rows(sim.nlist.pushed_force)  # the partner's slots
+    pushed_torque = sim.nlist.rows(sim.nlist.pushed_torque)
     assert np.array_equal(nl["shear"], history)  # a checkpoint stores the slots' vec3 as "shear"
     s = sim.get_state()
     x, r, m = s["position"], s["radius"], s["mass"]

@@ -7,7 +7,7 @@ from support.engine_cases import small_config
 
 
 def listed_pairs(sim) -> set:
-    partner, count = sim.nlist.partner.to_numpy(), sim.nlist.count.to_numpy()
+    partner, count = sim.nlist.rows(sim.nlist.partner), sim.nlist.count.to_numpy()
     return {(i, int(j)) for i in range(sim.n) for j in partner[i, : count[i]]}
 
 
@@ -51,3 +51,32 @@ def test_list_follows_the_container_and_misses_no_contact():
     z = sim.get_state()["position"][:, 2] - sim.container_offset()
     assert np.all(np.abs(z[:n_low] - 0.5 * d) < 0.01 * d)  # the bed stayed on the floor
     assert 0 < sim.nlist.rebuilds <= 4
+
+
+def test_rows_reaching_past_the_primary_slots(monkeypatch):
+    """The slot fields keep each row's first `primary` slots in one block and the rest in
+    another: with a primary block of 1 slot many rows of the frictional pile reach into the
+    second block, and its rows, histories and trajectory are bitwise those of the default layout."""
+    from support.engine_cases import frictional_pile
+    from taichigran.engine import neighbors
+
+    d = frictional_pile().cfg.particles.diameter
+    over = {"neighbor.skin": 0.1 * d}
+    ref = frictional_pile(**over)
+    ref.step(3000)
+    monkeypatch.setattr(neighbors, "PRIMARY_SLOTS", 1)
+    narrow = frictional_pile(**over)
+    nl = narrow.nlist
+    assert nl.primary == 1 and ref.nlist.primary == min(ref.nlist.capacity, 8)
+    flat = nl.slot_indices()
+    assert np.array_equal(np.sort(flat.ravel()), np.arange(nl.n * nl.capacity))  # one field entry per slot
+    narrow.step(3000)
+    count = nl.count.to_numpy()
+    assert np.mean(count > nl.primary) > 0.1 and count.max() > 3  # rows reach past the primary block
+    listed = np.arange(nl.capacity)[None, :] < count[:, None]
+    for f in ("partner", "shear_history"):
+        a, b = ref.nlist.rows(getattr(ref.nlist, f)), nl.rows(getattr(nl, f))
+        assert np.array_equal(a[listed], b[listed]), f
+    assert np.abs(nl.rows(nl.shear_history)[listed]).max() > 0
+    for name in ("position", "velocity", "angular_velocity"):
+        assert np.array_equal(ref.get_state()[name], narrow.get_state()[name]), name

@@ -103,7 +103,7 @@ def test_a_reorder_moves_the_contact_histories_with_their_pairs():
     without = shuffled_pile(reordering=False)
     b = run(without, [400])
     assert np.array_equal(without.particle_ids, np.arange(without.n))
-    assert np.abs(without.nlist.shear_history.to_numpy()).max() > 0  # there were histories to move
+    assert np.abs(without.nlist.rows(without.nlist.shear_history)).max() > 0  # there were histories to move
     assert_round_off(state_errors(a, b, with_order.cfg.box.size[0]))
 
 
@@ -116,8 +116,8 @@ def _engine_arrays(sim) -> dict:
     partner, count = out["list/partner"], out["list/count"]
     slots = np.arange(nl.capacity)[None, :]
     owned = (slots < count[:, None]) & (partner > np.arange(sim.n)[:, None])
-    out["list/owned_shear"] = np.where(owned[..., None], nl.shear_history.to_numpy(), 0.0)
-    out["list/mirror"] = np.where(slots < count[:, None], nl.mirror.to_numpy(), 0)
+    out["list/owned_shear"] = np.where(owned[..., None], nl.rows(nl.shear_history), 0.0)
+    out["list/mirror"] = np.where(slots < count[:, None], nl.rows(nl.mirror), 0)
     out["list/first_owned"] = nl.first_owned.to_numpy()
     return out
 

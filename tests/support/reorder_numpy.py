@@ -15,7 +15,7 @@ def permute_numpy(state, nlist, order: np.ndarray) -> None:
     for name in PARTICLE_FIELDS:
         f = getattr(state, name)
         f.from_numpy(np.ascontiguousarray(f.to_numpy()[order]))
-    nlist.load(permuted_neighbors(nlist.to_numpy(), nlist.mirror.to_numpy(), order))
+    nlist.load(permuted_neighbors(nlist.to_numpy(), nlist.rows(nlist.mirror), order))
 
 
 def permuted_neighbors(arrays: dict, mirror: np.ndarray, order: np.ndarray) -> dict:
