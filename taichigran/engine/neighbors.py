@@ -21,7 +21,8 @@ contact), so an owned slot's history is zero exactly when its contact is open.
 Layout. A row has ``capacity`` slots (the proven bound of :func:`~taichigran.model.sizing.list_capacity`,
 15 for the paper's spheres), but a dense bed lists about 7 partners per sphere. The slot fields
 are therefore one-dimensional: the first ``primary`` slots of every row sit side by side, row
-after row, and the other slots of every row after them (:meth:`NeighborList.slot`). The slots a
+after row, and the other slots of every row after them (:meth:`NeighborList.slot`;
+:func:`primary_slots`: 8, or all of them in systems small enough for the caches). The slots a
 step touches are then dense in memory, and a row's first 8 vec3 fill three cache lines, where
 rows of 15 slots left the unused slots between them. This made the step 10-20 % faster on the
 bench's 20,000 spheres, and bitwise the same (docs/performance.md). ``rows`` and ``load_rows``
@@ -39,6 +40,14 @@ vec3 = ti.types.vector(3, ti.f64)
 #: partners per sphere at the default skin (at most 12), so the rows' slots that the step touches
 #: sit in three cache lines per vec3 field, without the rarely used slots between them.
 PRIMARY_SLOTS = 8
+#: Systems smaller than this keep each row's slots in one block (primary = capacity): their
+#: fields fit in the caches, and the two-block index costs a few per cent (docs/performance.md).
+TWO_BLOCKS_FROM = 4096
+
+
+def primary_slots(n: int, capacity: int) -> int:
+    """The primary block's slots per row for n particles with ``capacity`` slots per row."""
+    return capacity if n < TWO_BLOCKS_FROM else min(capacity, PRIMARY_SLOTS)
 
 # the entries of NeighborList.flags
 REBUILD_REQUESTED = 0  # 1: rebuild the list before the next force evaluation
@@ -71,7 +80,7 @@ class NeighborList:
 
         # the slots' physical layout (see slot()): the first `primary` slots of every row side by
         # side, then the rest of every row
-        self.primary = min(self.capacity, int(primary))
+        self.primary = max(1, min(self.capacity, int(primary)))
         self.overflow_width = self.capacity - self.primary
         fb = ti.FieldsBuilder()
         self.partner = ti.field(ti.i32)
@@ -217,8 +226,11 @@ class NeighborList:
         """The index in the slot fields (partner, mirror, shear_history, pushed_force,
         pushed_torque) of slot k of row i: the first ``primary`` slots of all rows come first, row
         after row, then the other slots of all rows, so that the slots a step touches are dense."""
-        return ti.select(k < self.primary, i * self.primary + k,
-                         self.n * self.primary + i * self.overflow_width + (k - self.primary))
+        index = i * self.primary + k
+        if ti.static(self.overflow_width > 0):
+            index = ti.select(k < self.primary, index,
+                              self.n * self.primary + i * self.overflow_width + (k - self.primary))
+        return index
 
     @ti.func
     def moved_too_far(self, state: ti.template(), i, displacement):

@@ -128,8 +128,9 @@ class Simulation:
         lo = tuple(0.0 - m for m in margins)
         top = max(self.lid_height, float(self.box[2]))
         hi = (float(self.box[0]) + margins[0], float(self.box[1]) + margins[1], top + margins[2])
-        grid = dict(lo=lo, hi=hi, cutoff=cutoff, skin=skin, capacity=list_capacity(r_min, r_max, skin),
-                    primary=neighbors.PRIMARY_SLOTS)
+        capacity = list_capacity(r_min, r_max, skin)
+        grid = dict(lo=lo, hi=hi, cutoff=cutoff, skin=skin, capacity=capacity,
+                    primary=neighbors.primary_slots(self.n, capacity))
         self._engine = pool.acquire(self.n, tuple(self.box), grid, motion, gravity, extra_forces)
         e = self._engine
         if extra_forces and not getattr(e, "checked", False):

@@ -54,9 +54,10 @@ def test_list_follows_the_container_and_misses_no_contact():
 
 
 def test_rows_reaching_past_the_primary_slots(monkeypatch):
-    """The slot fields keep each row's first `primary` slots in one block and the rest in
-    another: with a primary block of 1 slot many rows of the frictional pile reach into the
-    second block, and its rows, histories and trajectory are bitwise those of the default layout."""
+    """The slot fields of large systems keep each row's first `primary` slots in one block and
+    the rest in another: with a primary block of 1 slot many rows of the frictional pile reach
+    into the second block, and its rows, histories and trajectory, through a reorder of the rows
+    and a checkpoint, are bitwise those of the one block that small systems keep."""
     from support.engine_cases import frictional_pile
     from taichigran.engine import neighbors
 
@@ -65,9 +66,10 @@ def test_rows_reaching_past_the_primary_slots(monkeypatch):
     ref = frictional_pile(**over)
     ref.step(3000)
     monkeypatch.setattr(neighbors, "PRIMARY_SLOTS", 1)
+    monkeypatch.setattr(neighbors, "TWO_BLOCKS_FROM", 0)  # the pile is small: one block by default
     narrow = frictional_pile(**over)
     nl = narrow.nlist
-    assert nl.primary == 1 and ref.nlist.primary == min(ref.nlist.capacity, 8)
+    assert nl.primary == 1 and ref.nlist.primary == ref.nlist.capacity
     flat = nl.slot_indices()
     assert np.array_equal(np.sort(flat.ravel()), np.arange(nl.n * nl.capacity))  # one field entry per slot
     narrow.step(3000)
@@ -80,3 +82,20 @@ def test_rows_reaching_past_the_primary_slots(monkeypatch):
     assert np.abs(nl.rows(nl.shear_history)[listed]).max() > 0
     for name in ("position", "velocity", "angular_velocity"):
         assert np.array_equal(ref.get_state()[name], narrow.get_state()[name]), name
+
+    # a reorder of the rows (a random permutation: ownerships flip) and a checkpoint round trip
+    from taichigran.engine import simulation
+
+    perm = np.random.default_rng(1).permutation(ref.n)
+    monkeypatch.setattr(simulation, "engine_order", lambda position, radius: perm)
+    for sim in (ref, narrow):
+        sim.reorder()
+        sim.step(1000)
+    resumed = frictional_pile(**over)
+    assert resumed.nlist.primary == 1
+    resumed.set_checkpoint(narrow.get_checkpoint())
+    for sim in (ref, narrow, resumed):
+        sim.step(500)
+    for name in ("position", "velocity", "angular_velocity"):
+        assert np.array_equal(ref.get_state()[name], narrow.get_state()[name]), name
+        assert np.array_equal(ref.get_state()[name], resumed.get_state()[name]), name
