@@ -35,7 +35,9 @@ def init_taichi(arch: str = "cpu", threads: int = 0, debug: bool = False) -> dic
         default_ip=ti.i32,
         offline_cache=True,
         fast_math=False,  # IEEE arithmetic: bitwise-reproducible, the same in every kernel
-        log_level=ti.WARN,
+        # Taichi's warnings (e.g. its offline cache's lock taken by a concurrent run: the cache is
+        # then skipped, results do not change) would break our one-line errors; debug shows them
+        log_level=ti.WARN if debug else ti.ERROR,
         debug=debug,
         advanced_optimization=not quick_compile(),
     )
