@@ -1,38 +1,39 @@
 """Neighbour search: a cell list (counting sort) and a full Verlet list with a skin.
 
-Each particle i keeps up to ``capacity`` partners j with |x_i - x_j| < r_i + r_j + skin, in
-its own row of ``partner`` (the pair appears in both rows; ``mirror[i, k]`` is the slot of i in
-the row of its k-th partner). The pair's *owner* is its particle of the lower index. One vec3
-per slot serves both ends of the pair, under two names: in the owner's slot it is the contact's
-shear history s [m] (``shear_history``); in the partner's slot, the force F [N] on the owner that
-the owner pushes at each force evaluation (``pushed_force``; the partner's force is -F), next to
-the pushed torque vector (``pushed_torque``; see :mod:`taichigran.engine.forces`). The
+Each particle i keeps up to ``capacity`` partners j with |x_i - x_j| < r_i + r_j + skin, in its
+own row of ``partner`` (the pair appears in both rows; ``mirror[i, k]`` is the slot of i in the
+row of its k-th partner). The pair's *owner* is its particle of the lower index. One vec3 per
+slot serves both ends of the pair, under two names: in the owner's slot it is the contact's
+shear history s [m] (``shear_history``); in the partner's slot, the force F [N] on the owner
+that the owner pushes at each force evaluation (``pushed_force``; the partner's force is -F),
+next to the pushed torque vector (``pushed_torque``; see :mod:`taichigran.engine.forces`). The
 list is rebuilt when a particle has moved more than skin/2 since the last build, relative to the
-container (whose motion moves the whole bed without changing any pair distance). Rows are sorted by partner index: the partners
-j < i come first, the owned ones from ``first_owned[i]`` on, and the contacts are summed in that
-order whenever the list was built. A rebuild keeps the surviving partners with their history and
-inserts the new ones in order, so the history survives rebuilds and results depend neither on
-thread scheduling nor on when rebuilds happen. The pair criterion is symmetric bitwise, so i lists j
-exactly when j lists i.
+container (whose motion moves the whole bed without changing any pair distance). Rows are sorted
+by partner index: the partners j < i come first, the owned ones from ``first_owned[i]`` on, and
+the contacts are summed in that order whenever the list was built. A rebuild keeps the surviving
+partners with their history and inserts the new ones in order, so the history survives rebuilds
+and results depend neither on thread scheduling nor on when rebuilds happen. The pair criterion
+is symmetric bitwise, so i lists j exactly when j lists i.
 
 The owner rewrites the history of every owned slot at each force evaluation (zero for an open
 contact), so an owned slot's history is zero exactly when its contact is open.
 
-Layout. A row has ``capacity`` slots (the proven bound of :func:`~taichigran.model.sizing.list_capacity`,
-15 for the paper's spheres), but a dense bed lists about 7 partners per sphere. The slot fields
-are therefore one-dimensional: the first ``primary`` slots of every row sit side by side, row
-after row, and the other slots of every row after them (:meth:`NeighborList.slot`;
-:func:`primary_slots`: 8, or all of them in systems small enough for the caches). The slots a
-step touches are then dense in memory, and a row's first 8 vec3 fill three cache lines, where
-rows of 15 slots left the unused slots between them. This made the step 10-20 % faster on the
-bench's 20,000 spheres, and bitwise the same (docs/performance.md). ``rows`` and ``load_rows``
-give the slot fields as (N, capacity) numpy rows.
-"""
+Layout. A row has ``capacity`` slots (the proven bound of
+:func:`~taichigran.model.sizing.list_capacity`, 15 for the paper's spheres), but a dense bed
+lists about 7 partners per sphere. The slot fields are therefore one-dimensional: the first
+``primary`` slots of every row sit side by side, row after row, and the other slots of every row
+after them (:meth:`NeighborList.slot`; :func:`primary_slots`: 8, or all of them in systems small
+enough for the caches). The slots a step touches are then dense in memory, and a row's first 8
+vec3 fill three cache lines, where rows of 15 slots left the unused slots between them. This
+made the step 10-20 % faster on the bench's 20,000 spheres, and bitwise the same
+(docs/performance.md). ``rows`` and ``load_rows`` give the slot fields as (N, capacity) numpy
+rows."""
 
 import numpy as np
 import taichi as ti
 
 from ..errors import InputError
+from ..model.sizing import CACHE_RESIDENT_PARTICLES
 
 vec3 = ti.types.vector(3, ti.f64)
 
@@ -42,7 +43,7 @@ vec3 = ti.types.vector(3, ti.f64)
 PRIMARY_SLOTS = 8
 #: Systems smaller than this keep each row's slots in one block (primary = capacity): their
 #: fields fit in the caches, and the two-block index costs a few per cent (docs/performance.md).
-TWO_BLOCKS_FROM = 4096
+TWO_BLOCKS_FROM = CACHE_RESIDENT_PARTICLES
 
 
 def primary_slots(n: int, capacity: int) -> int:

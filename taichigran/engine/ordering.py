@@ -39,6 +39,7 @@ import numpy as np
 import taichi as ti
 
 from ..model.insertion import spatial_order
+from ..model.sizing import CACHE_RESIDENT_PARTICLES
 from .state import SCALAR_FIELDS, VECTOR_FIELDS
 
 ORDER_CELL_DIAMETERS = 1.0  # edge of the ordering cells, in largest particle diameters
@@ -54,7 +55,7 @@ class ReorderPolicy:
 
     check_steps: int = 1000
     decay: float = 1.5
-    min_particles: int = 4096
+    min_particles: int = CACHE_RESIDENT_PARTICLES
 
     def applies(self, n: int) -> bool:
         return n >= self.min_particles
@@ -103,8 +104,8 @@ class RowPermutation:
 
     Fields: ``order`` (N,) i32 and its inverse ``new_row``. Every value is moved through a
     scratch that the step does not need between two force evaluations: the pushed torques
-    (``nlist.pushed_torque``, a vec3 per slot of the N rows, written before they are read), so a reorder
-    adds only these two integers per particle."""
+    (``nlist.pushed_torque``, a vec3 per slot of the N rows, written before they are read), so a
+    reorder adds only these two integers per particle."""
 
     def __init__(self, state, nlist):
         self.state = state
@@ -138,7 +139,9 @@ class RowPermutation:
                 j = nl.partner[nl.slot(i, k)]
                 renamed = self.new_row[j]
                 if renamed > self.new_row[i]:
-                    history = nl.shear_history[nl.slot(i, k)] if j > i else -nl.shear_history[nl.slot(j, nl.mirror[nl.slot(i, k)])]
+                    history = nl.shear_history[nl.slot(i, k)]
+                    if j < i:
+                        history = -nl.shear_history[nl.slot(j, nl.mirror[nl.slot(i, k)])]
             self.scratch[nl.slot(i, k)] = history
             nl.mirror[nl.slot(i, k)] = renamed
         for a, k in ti.ndrange(self.n, nl.capacity):

@@ -6,6 +6,10 @@ from ..config import Config
 from .stability import diameter_range
 
 
+#: Systems below this many particles keep their fields in the caches of a small machine: the
+#: engine neither reorders their rows nor splits its list slots in two blocks (docs/performance.md).
+CACHE_RESIDENT_PARTICLES = 4096
+
 #: Proven solutions of the Tammes problem: N points on a sphere cannot all be more than
 #: TAMMES_ANGLE[N] degrees apart (Fejes Toth 1943 for N <= 12; Robinson 1961 for N = 24; Musin
 #: and Tarasov 2012 and 2015 for N = 13, 14). The optimal angle does not grow with N, so more
