@@ -271,7 +271,8 @@ class WorkerSchedule:
             if ti.atomic_add(self.chunk_claims[parity, v, 0], 1) < n_chunks:
                 k = n_chunks - 1 - ti.atomic_add(self.stolen_chunks[parity, v, 0], 1)
                 for i in range(vb + k * OWN_CHUNK, ti.min(vb + (k + 1) * OWN_CHUNK, ve)):
-                    self.ops.owned_forces_particle(i, 1, pt)
+                    f, tau = self.ops.owned_forces_particle(i, 1, pt)
+                    self.ops.store_forces_particle(i, f, tau)
 
     @ti.func
     def _stolen_range(self, v, parity):
@@ -318,9 +319,9 @@ class WorkerSchedule:
             begin = ti.atomic_or(self.bounds[w], 0)
             end = ti.atomic_or(self.bounds[w + 1], 0)
             moved = 0
-            for i in range(begin, end):  # the slices cover all particles: every kick factor is fresh
-                self.ops.store_kick_factors_particle(i)
-                moved |= self.ops.kick_drift_particle(i, 0, self.ops.wall_lo[None])
+            for i in range(begin, end):
+                moved |= self.ops.kick_drift_particle(i, self.state.force[i], self.state.torque[i], 0,
+                                                      self.ops.wall_lo[None])
                 rotate(self.state, i, self.ops.dt[None])
             if moved or (w == 0 and self.nlist.flags[REBUILD_REQUESTED]):
                 ti.atomic_or(self.rebuild_due[1], 1)
@@ -353,9 +354,11 @@ class WorkerSchedule:
                 done = 0  # the chunks of its own slice it took, from the bottom
                 while ti.atomic_add(self.chunk_claims[parity, w, 0], 1) < n_chunks:
                     for i in range(begin + done * OWN_CHUNK, ti.min(begin + (done + 1) * OWN_CHUNK, end)):
-                        self.ops.owned_forces_particle(i, 1, pt)
-                        if not self.deferred[i]:
-                            moved |= self.ops.finish_particle(i, lo, hi, v_wall, g, t, last, pt, wt)
+                        f, tau = self.ops.owned_forces_particle(i, 1, pt)
+                        if self.deferred[i]:
+                            self.ops.store_forces_particle(i, f, tau)
+                        else:
+                            moved |= self.ops.finish_particle(i, f, tau, lo, hi, v_wall, g, t, last, pt, wt)
                     done += 1
                 for dv in range(1, n_workers):  # then the first sweep of the others' top chunks
                     self._steal_chunks((w + dv) % n_workers, parity, pt)
@@ -381,7 +384,8 @@ class WorkerSchedule:
                     for q in range(chunk, ti.min(chunk + DEFERRED_CHUNK, n_late)):
                         i = self._late_particle(q, n_deferred, parity, n_workers)
                         if i >= 0:
-                            moved |= self.ops.finish_particle(i, lo, hi, v_wall, g, t, last, pt, wt)
+                            moved |= self.ops.finish_particle(i, self.state.force[i], self.state.torque[i], lo, hi,
+                                                              v_wall, g, t, last, pt, wt)
                     chunk = ti.atomic_add(self.claimed[parity], DEFERRED_CHUNK)
                 if moved:
                     ti.atomic_or(self.rebuild_due[parity], 1)

@@ -44,7 +44,7 @@ def owned_pair_forces(state: ti.template(), nlist: ti.template(), prm, i, dt, up
                       tangential: ti.template()):
     """Sweep 1 for particle i: the contacts with its partners j > i, each evaluated once.
 
-    Writes i's side to force[i], torque[i] [N, N m]; pushes F and tor into j's slot of the pair
+    Returns i's side (f, tau) [N, N m]; pushes F and tor into j's slot of the pair
     (zero for an open contact); advances the histories in i's slots (an open contact's history
     is forgotten: zero). Without friction every listed pair is evaluated and the result masked
     by whether the spheres touch: the loop then has no branch that depends on the contacts, and
@@ -79,8 +79,7 @@ def owned_pair_forces(state: ti.template(), nlist: ti.template(), prm, i, dt, up
             fc = ti.select(touching, fc, vec3(0.0))
         f += fc
         nlist.pushed_force[nlist.slot(j, nlist.mirror[nlist.slot(i, k)])] = fc
-    state.force[i] = f
-    state.torque[i] = tau
+    return f, tau
 
 
 @ti.func
@@ -173,14 +172,12 @@ def add_wall_forces(state: ti.template(), prm, i, f, tau, lo, hi, v_wall, dt, up
 
 
 @ti.func
-def complete_force(state: ti.template(), nlist: ti.template(), prm, extra: ti.template(), i, lo, hi, v_wall, g, t, dt,
-                   update_history, pair_tangential: ti.template(), wall_tangential: ti.template()):
+def complete_force(state: ti.template(), nlist: ti.template(), prm, extra: ti.template(), i, f, tau, lo, hi, v_wall, g,
+                   t, dt, update_history, pair_tangential: ti.template(), wall_tangential: ti.template()):
     """Sweep 2 for particle i (after sweep 1 of the owners of all its pairs): F_i and tau_i are the owned
     pair contacts, the pushed ones, gravity m g (g [m/s^2], vec3), the walls, then the ``extra``
     force terms (an :class:`~taichigran.engine.extra_forces.ExtraForceTerms`) at shaking time t [s]."""
-    f, tau = pushed_pair_forces(state, nlist, i, state.force[i], state.torque[i], pair_tangential)
+    f, tau = pushed_pair_forces(state, nlist, i, f, tau, pair_tangential)
     f += state.mass[i] * g  # along z: f_z + m (-g_z) = f_z - m g_z, bitwise
     f, tau = add_wall_forces(state, prm, i, f, tau, lo, hi, v_wall, dt, update_history, wall_tangential)
-    f, tau = extra.add(state, i, t, f, tau)
-    state.force[i] = f
-    state.torque[i] = tau
+    return extra.add(state, i, t, f, tau)

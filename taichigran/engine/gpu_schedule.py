@@ -25,7 +25,6 @@ class PerStepSchedule:
     def run(self, n_steps: int, pt: bool, wt: bool, hooks, sim) -> None:
         """n_steps steps and the final half kick; pt, wt: pair and wall friction on; hooks: the
         force hooks, each called as hook(sim) after every force evaluation."""
-        self.store_kick_factors()  # from the radii and masses of now
         for k in range(n_steps):
             self.kick_drift(1 if k else 0)
             self.forces(1, 1, pt, wt)
@@ -36,7 +35,9 @@ class PerStepSchedule:
     @ti.kernel
     def kick_drift(self, finish_previous: ti.i32):
         for i in range(self.n):
-            if self.ops.kick_drift_particle(i, finish_previous, self.ops.wall_lo[None]):
+            f = self.ops.state.force[i]
+            tau = self.ops.state.torque[i]
+            if self.ops.kick_drift_particle(i, f, tau, finish_previous, self.ops.wall_lo[None]):
                 self.ops.nlist.flags[REBUILD_REQUESTED] = 1
             rotate(self.ops.state, i, self.ops.dt[None])
 
@@ -46,15 +47,14 @@ class PerStepSchedule:
         t = self.ops.shaking_time(self.ops.shaking_steps[None])
         self.ops.rebuild_if_requested()
         for i in range(self.n):
-            self.ops.owned_forces_particle(i, update_history, pt)
+            f, tau = self.ops.owned_forces_particle(i, update_history, pt)
+            self.ops.store_forces_particle(i, f, tau)
         for i in range(self.n):
-            self.ops.complete_force_particle(i, self.ops.wall_lo[None], self.ops.wall_hi[None],
-                                             self.ops.wall_velocity[None], self.ops.g[None], t, update_history, pt, wt)
-
-    @ti.kernel
-    def store_kick_factors(self):
-        for i in range(self.n):
-            self.ops.store_kick_factors_particle(i)
+            f, tau = self.ops.complete_force_particle(i, self.ops.state.force[i], self.ops.state.torque[i],
+                                                      self.ops.wall_lo[None], self.ops.wall_hi[None],
+                                                      self.ops.wall_velocity[None], self.ops.g[None], t,
+                                                      update_history, pt, wt)
+            self.ops.store_forces_particle(i, f, tau)
 
     @ti.kernel
     def final_kick(self):

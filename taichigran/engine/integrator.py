@@ -25,19 +25,12 @@ def kick_factors(state: ti.template(), i, half_dt):
 
 
 @ti.func
-def store_kick_factors(state: ti.template(), i, half_dt):
-    """state.kick[i] = kick_factors (computed once per step call: the kicks read them)."""
-    dtfm, dtirotate = kick_factors(state, i, half_dt)
-    state.kick[i] = ti.Vector([dtfm, dtirotate])
-
-
-@ti.func
-def half_kick(state: ti.template(), i):
-    """v_i += dt/2 F_i/m_i and omega_i += dt/2 tau_i/I_i (LAMMPS' operation order), with the
-    factors of state.kick."""
-    k = state.kick[i]
-    state.velocity[i] = state.velocity[i] + k[0] * state.force[i]
-    state.angular_velocity[i] = state.angular_velocity[i] + k[1] * state.torque[i]
+def half_kick(state: ti.template(), i, f, tau, dtfm, dtirotate):
+    """v_i += dt/2 f/m_i and omega_i += dt/2 tau/I_i (LAMMPS' operation order) for the force f
+    [N] and torque tau [N m] on i, with the factors of :func:`kick_factors` (dtfm = (dt/2)/m_i,
+    dtirotate = (dt/2)/I_i, recomputed where used: cheaper than reading them from memory)."""
+    state.velocity[i] = state.velocity[i] + dtfm * f
+    state.angular_velocity[i] = state.angular_velocity[i] + dtirotate * tau
 
 
 @ti.func

@@ -21,7 +21,7 @@ engine keeps the rows as they are (its particle data fit in the caches: the orde
 pay, see docs/performance.md).
 
 What moves. A reorder (:class:`RowPermutation`, one kernel) moves every per-particle field of
-:class:`~taichigran.engine.state.ParticleState` (kinematics, forces, kick factors, orientation
+:class:`~taichigran.engine.state.ParticleState` (kinematics, forces, orientation
 and rotation integrals, wall histories and their masks) and the Verlet list: rows move with
 their particle, partner indices are renamed, and a pair whose owner (the lower index) changes
 hands its shear history to the new owner's slot with the sign flipped (the history of the pair
@@ -115,7 +115,7 @@ class RowPermutation:
         self.order = ti.field(ti.i32, shape=n)
         self.new_row = ti.field(ti.i32, shape=n)
         self.scratch = nlist.pushed_torque
-        self.vectors = tuple(getattr(state, name) for name in VECTOR_FIELDS + ("orientation", "kick")) + (nlist.x_ref,)
+        self.vectors = tuple(getattr(state, name) for name in VECTOR_FIELDS + ("orientation",)) + (nlist.x_ref,)
         self.scalars = tuple(getattr(state, name) for name in SCALAR_FIELDS + ("wall_sheared",)) + (nlist.count,)
 
     def apply(self, order: np.ndarray) -> None:

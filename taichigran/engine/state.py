@@ -7,12 +7,11 @@ Rows are particle ids 0..N-1. Shapes below: (N,) scalar, (N,3) vector.
 | position | (N,3) | m | centre x |
 | velocity | (N,3) | m/s | v |
 | angular_velocity | (N,3) | 1/s | omega (lab frame) |
-| force, torque | (N,3) | N, N m | F, tau from the last force evaluation |
+| force, torque | (N,3) | N, N m | F, tau from the last force evaluation (stored at the end of a step call) |
 | orientation | (N,4) | - | unit quaternion (w, x, y, z), body -> lab |
 | omega_integral | (N,3) | rad | int omega dt |
 | omega_abs_integral | (N,) | rad | int abs(omega) dt |
 | radius, mass | (N,) | m, kg | r, m |
-| kick | (N,2) | s/kg, s/(kg m^2) | (dt/2)/m and (dt/2)/I, refreshed at the start of each `Simulation.step` call |
 | wall_shear | (N,6,3) | m | shear history with each wall |
 | wall_sheared | (N,) | - | bit k set where wall_shear[i, k] may be nonzero (clear: it is zero) |
 """
@@ -48,8 +47,8 @@ class ParticleState:
         # what a neighbour's contact reads sits together; own-only data in separate blocks
         fb.dense(ti.i, self.n).place(self.position, self.radius)  # read for every listed pair
         fb.dense(ti.i, self.n).place(self.velocity, self.angular_velocity, self.mass)  # touching pairs
-        self.kick = ti.Vector.field(2, ti.f64)
-        fb.dense(ti.i, self.n).place(self.force, self.torque, self.wall_sheared, self.kick)
+        fb.dense(ti.i, self.n).place(self.force, self.torque)  # written at the end of a step call
+        fb.dense(ti.i, self.n).place(self.wall_sheared)
         fb.dense(ti.i, self.n).place(self.orientation, self.omega_integral, self.omega_abs_integral)
         self.wall_shear = ti.Vector.field(3, ti.f64)
         fb.dense(ti.ij, (self.n, N_WALLS)).place(self.wall_shear)

@@ -14,7 +14,7 @@ run the same operations in the same order (MODEL.md section 4), so they give ide
 import taichi as ti
 
 from .forces import ForceParameters, complete_force, owned_pair_forces
-from .integrator import drift, half_kick, store_kick_factors
+from .integrator import drift, half_kick, kick_factors
 from .neighbors import REBUILD_REQUESTED, REBUILDS, ROWS_TO_REBUILD
 
 vec3 = ti.types.vector(3, ti.f64)
@@ -123,47 +123,57 @@ class StepOperations:
 
     # ---- per particle -------------------------------------------------------------------------
     @ti.func
-    def store_kick_factors_particle(self, i):
-        """state.kick[i] = ((dt/2) / m_i, (dt/2) / I_i), from the radius and mass of now."""
-        store_kick_factors(self.state, i, 0.5 * self.dt[None])
-
-    @ti.func
     def final_kick_particle(self, i):
         """The half kick that ends a step call: v += dt/2 F/m, omega += dt/2 tau/I."""
-        half_kick(self.state, i)
+        dtfm, dtirotate = kick_factors(self.state, i, 0.5 * self.dt[None])
+        half_kick(self.state, i, self.state.force[i], self.state.torque[i], dtfm, dtirotate)
 
     @ti.func
-    def kick_drift_particle(self, i, finish_previous, displacement):
-        """(The previous step's final half kick,) half kick and drift x += dt v of particle i;
-        displacement: the container's (vec3) [m] now. Returns 1 when it moved too far for the list."""
+    def kick_drift_particle(self, i, f, tau, finish_previous, displacement):
+        """(The previous step's final half kick,) half kick and drift x += dt v of particle i
+        under the force f [N] and torque tau [N m]; displacement: the container's (vec3) [m] now.
+        Returns 1 when it moved too far for the list."""
+        dtfm, dtirotate = kick_factors(self.state, i, 0.5 * self.dt[None])
         if finish_previous:
-            half_kick(self.state, i)
-        half_kick(self.state, i)
+            half_kick(self.state, i, f, tau, dtfm, dtirotate)
+        half_kick(self.state, i, f, tau, dtfm, dtirotate)
         drift(self.state, i, self.dt[None])
         return self.nlist.moved_too_far(self.state, i, displacement)
 
     @ti.func
     def owned_forces_particle(self, i, update_history, pt: ti.template()):
-        """Sweep 1 of particle i: its owned pair contacts (pt: pair friction on)."""
-        owned_pair_forces(self.state, self.nlist, self.prm[None], i, self.dt[None], update_history, pt)
+        """Sweep 1 of particle i: its owned pair contacts (pt: pair friction on); returns i's
+        side (f [N], tau [N m])."""
+        return owned_pair_forces(self.state, self.nlist, self.prm[None], i, self.dt[None], update_history, pt)
 
     @ti.func
-    def complete_force_particle(self, i, lo, hi, v_wall, g, t, update_history, pt: ti.template(), wt: ti.template()):
-        """Sweep 2 of particle i: the pushed pair forces, gravity g [m/s^2], the walls at lo, hi
-        [m] moving at v_wall [m/s] (wt: wall friction on), the extra force terms at shaking time
-        t [s]."""
-        complete_force(self.state, self.nlist, self.prm[None], self.extra, i, lo, hi, v_wall, g, t, self.dt[None],
-                       update_history, pt, wt)
+    def store_forces_particle(self, i, f, tau):
+        """state.force[i] = f [N], state.torque[i] = tau [N m]."""
+        self.state.force[i] = f
+        self.state.torque[i] = tau
 
     @ti.func
-    def finish_particle(self, i, lo, hi, v_wall, g, t, last, pt: ti.template(), wt: ti.template()):
-        """Sweep 2 of particle i (g [m/s^2], t the shaking time [s]), then the final half kick
-        (last step) or the kicks and drift of the next step; returns 1 when it moved too far for
-        the list."""
-        self.complete_force_particle(i, lo, hi, v_wall, g, t, 1, pt, wt)
+    def complete_force_particle(self, i, f, tau, lo, hi, v_wall, g, t, update_history, pt: ti.template(),
+                                wt: ti.template()):
+        """Sweep 2 of particle i, from its owned contacts' (f [N], tau [N m]): the pushed pair
+        forces, gravity g [m/s^2], the walls at lo, hi [m] moving at v_wall [m/s] (wt: wall
+        friction on), the extra force terms at shaking time t [s]; returns the complete (f, tau)."""
+        return complete_force(self.state, self.nlist, self.prm[None], self.extra, i, f, tau, lo, hi, v_wall, g, t,
+                              self.dt[None], update_history, pt, wt)
+
+    @ti.func
+    def finish_particle(self, i, f, tau, lo, hi, v_wall, g, t, last, pt: ti.template(), wt: ti.template()):
+        """Sweep 2 of particle i from its owned contacts' (f [N], tau [N m]) (g [m/s^2], t the
+        shaking time [s]), then the kicks and drift of the next step, or at the last step the
+        final half kick, after storing the force and torque (only the call's last force
+        evaluation is kept: the kicks within it take them from registers); returns 1 when it
+        moved too far for the list."""
+        f, tau = self.complete_force_particle(i, f, tau, lo, hi, v_wall, g, t, 1, pt, wt)
         moved = 0
         if last:
-            self.final_kick_particle(i)
+            self.store_forces_particle(i, f, tau)
+            dtfm, dtirotate = kick_factors(self.state, i, 0.5 * self.dt[None])
+            half_kick(self.state, i, f, tau, dtfm, dtirotate)
         else:
-            moved = self.kick_drift_particle(i, 1, lo)
+            moved = self.kick_drift_particle(i, f, tau, 1, lo)
         return moved

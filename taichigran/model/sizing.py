@@ -48,11 +48,11 @@ def list_capacity(r_min: float, r_max: float, skin: float) -> int:
 def bytes_per_particle(capacity: int) -> int:
     """Bytes of the Taichi fields per particle, for ``capacity`` partner slots: the state
     (position, velocity, angular velocity, force, torque, int omega: 6 vec3; orientation;
-    radius, mass, int |omega|; the two kick factors; wall shear 6 x vec3 and its mask), the
+    radius, mass, int |omega|; wall shear 6 x vec3 and its mask), the
     Verlet list (partner id, mirror slot, shear vec3 and pushed torque vec3 per slot; count,
     first owned slot, reference position, cell index, cell order, touching partners), the CPU
     schedule's deferred flag and list, and the reorder's permutation and its inverse."""
-    state = 8 * (6 * 3 + 4 + 3 + 2) + 8 * 6 * 3 + 4
+    state = 8 * (6 * 3 + 4 + 3) + 8 * 6 * 3 + 4
     neighbor_list = capacity * (4 + 4 + 24 + 24) + 4 + 4 + 24 + 4 + 4 + 4
     schedule = 4 + 4
     reorder = 4 + 4

@@ -34,12 +34,17 @@ def frictional_pile(n=120, seed=5, **over):
     return sim
 
 
+TRAJECTORY_FIELDS = ("position", "velocity", "angular_velocity", "force", "torque", "orientation", "omega_integral",
+                     "omega_abs_integral")
+
+
 def trajectory(sim, chunks):
-    """Step sim by each chunk of steps in turn; after each, the (N, 9) array of positions,
-    velocities and angular velocities."""
+    """Step sim by each chunk of steps in turn; after each, the (N, 23) array of positions,
+    velocities, angular velocities, forces and torques (those of the call's last force
+    evaluation, which the next call's first kick uses), orientations and rotation integrals."""
     out = []
     for c in chunks:
         sim.step(c)
         s = sim.get_state()
-        out.append(np.concatenate([s["position"], s["velocity"], s["angular_velocity"]], axis=1))
+        out.append(np.concatenate([s[k].reshape(sim.n, -1) for k in TRAJECTORY_FIELDS], axis=1))
     return out

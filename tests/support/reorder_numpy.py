@@ -5,7 +5,7 @@ import numpy as np
 
 from taichigran.engine.state import SCALAR_FIELDS, VECTOR_FIELDS
 
-PARTICLE_FIELDS = VECTOR_FIELDS + SCALAR_FIELDS + ("orientation", "kick", "wall_shear", "wall_sheared")
+PARTICLE_FIELDS = VECTOR_FIELDS + SCALAR_FIELDS + ("orientation", "wall_shear", "wall_sheared")
 
 
 def permute_numpy(state, nlist, order: np.ndarray) -> None:
