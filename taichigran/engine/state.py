@@ -47,7 +47,7 @@ class ParticleState:
         # what a neighbour's contact reads sits together; own-only data in separate blocks
         fb.dense(ti.i, self.n).place(self.position, self.radius)  # read for every listed pair
         fb.dense(ti.i, self.n).place(self.velocity, self.angular_velocity, self.mass)  # touching pairs
-        fb.dense(ti.i, self.n).place(self.force, self.torque)  # written at the end of a step call
+        fb.dense(ti.i, self.n).place(self.force, self.torque)  # CPU: stored at a step call's end
         fb.dense(ti.i, self.n).place(self.wall_sheared)
         fb.dense(ti.i, self.n).place(self.orientation, self.omega_integral, self.omega_abs_integral)
         self.wall_shear = ti.Vector.field(3, ti.f64)

@@ -172,8 +172,7 @@ class StepOperations:
         moved = 0
         if last:
             self.store_forces_particle(i, f, tau)
-            dtfm, dtirotate = kick_factors(self.state, i, 0.5 * self.dt[None])
-            half_kick(self.state, i, f, tau, dtfm, dtirotate)
+            self.final_kick_particle(i)
         else:
             moved = self.kick_drift_particle(i, f, tau, 1, lo)
         return moved
