@@ -4,8 +4,11 @@ Its parallel loop has one body per thread ("worker"); each owns a contiguous sli
 and the workers meet at spin barriers. A particle's pair forces are complete once the owners of
 its pairs (the lower indices) have pushed, so each worker finishes its particles (second sweep,
 kicks, drift) in the same pass as their first sweep, while their data are in cache, except the
-*deferred* ones, which have a partner in a lower slice. A worker done with its slice does the
-first sweep of the chunks left at the top of a slower worker's slice instead of waiting
+*deferred* ones, which have a partner in a lower slice. The pushes to a particle that is not
+deferred arrive from one thread in the order of the owners' indices and are summed on arrival;
+those to a deferred particle, and those of stolen chunks (below), go to the list's slots, from
+which the particle's second sweep adds them in the same order (:mod:`~taichigran.engine.forces`).
+A worker done with its slice does the first sweep of the chunks left at the top of a slower worker's slice instead of waiting
 (*stealing*; they meet through per-slice chunk counters). After a barrier all workers share out
 the second sweeps of the deferred and the stolen particles; a second barrier ends the step (then
 the rotations, in a loop of their own). The slices are split by work at each rebuild, plus
@@ -262,7 +265,7 @@ class WorkerSchedule:
     def _steal_chunks(self, v, parity, pt: ti.template()):
         """The first sweep of the chunks left at the top of worker v's slice, one at a time, until
         v's own pass meets them; their second sweep waits for the barrier (they are counted in
-        stolen_chunks). A chunk's first sweep reads only the partners j > i, none of which has
+        stolen_chunks), and their pushes go to the slots. A chunk's first sweep reads only the partners j > i, none of which has
         drifted yet, and v's second sweeps below them read none of them."""
         vb = ti.atomic_or(self.bounds[v], 0)
         ve = ti.atomic_or(self.bounds[v + 1], 0)
@@ -271,7 +274,7 @@ class WorkerSchedule:
             if ti.atomic_add(self.chunk_claims[parity, v, 0], 1) < n_chunks:
                 k = n_chunks - 1 - ti.atomic_add(self.stolen_chunks[parity, v, 0], 1)
                 for i in range(vb + k * OWN_CHUNK, ti.min(vb + (k + 1) * OWN_CHUNK, ve)):
-                    f, tau = self.ops.owned_forces_particle(i, 1, pt)
+                    f, tau = self.ops.owned_forces_particle(i, 1, pt, False)
                     self.ops.store_forces_particle(i, f, tau)
 
     @ti.func
@@ -286,8 +289,11 @@ class WorkerSchedule:
     @ti.func
     def _late_particle(self, q, n_deferred, parity, n_workers):
         """The q-th particle whose second sweep waited for the barrier: the deferred ones, then the
-        stolen ones (-1 for a stolen one that is deferred as well: it is finished once, as deferred)."""
+        stolen ones (-1 for a stolen one that is deferred as well: it is finished once, as deferred);
+        and the first owner whose pushes to it went to its slots (0 for a deferred one, the start
+        of its stolen chunks for a stolen one)."""
         i = -1
+        slots_from = 0
         if q < n_deferred:
             i = self.deferred_list[q]
         else:
@@ -297,8 +303,9 @@ class WorkerSchedule:
                 if r >= 0 and r < count:
                     if not self.deferred[start + r]:
                         i = start + r
+                        slots_from = start
                 r -= count
-        return i
+        return i, slots_from
 
     # ---- one worker ---------------------------------------------------------------------------
     @ti.func
@@ -354,11 +361,11 @@ class WorkerSchedule:
                 done = 0  # the chunks of its own slice it took, from the bottom
                 while ti.atomic_add(self.chunk_claims[parity, w, 0], 1) < n_chunks:
                     for i in range(begin + done * OWN_CHUNK, ti.min(begin + (done + 1) * OWN_CHUNK, end)):
-                        f, tau = self.ops.owned_forces_particle(i, 1, pt)
+                        f, tau = self.ops.owned_forces_particle(i, 1, pt, self.deferred)
                         if self.deferred[i]:
                             self.ops.store_forces_particle(i, f, tau)
                         else:
-                            moved |= self.ops.finish_particle(i, f, tau, lo, hi, v_wall, g, t, last, pt, wt)
+                            moved |= self.ops.finish_particle(i, f, tau, self.n, lo, hi, v_wall, g, t, last, pt, wt)
                     done += 1
                 for dv in range(1, n_workers):  # then the first sweep of the others' top chunks
                     self._steal_chunks((w + dv) % n_workers, parity, pt)
@@ -382,10 +389,10 @@ class WorkerSchedule:
                 chunk = ti.atomic_add(self.claimed[parity], DEFERRED_CHUNK)
                 while chunk < n_late:
                     for q in range(chunk, ti.min(chunk + DEFERRED_CHUNK, n_late)):
-                        i = self._late_particle(q, n_deferred, parity, n_workers)
+                        i, slots_from = self._late_particle(q, n_deferred, parity, n_workers)
                         if i >= 0:
-                            moved |= self.ops.finish_particle(i, self.state.force[i], self.state.torque[i], lo, hi,
-                                                              v_wall, g, t, last, pt, wt)
+                            moved |= self.ops.finish_particle(i, self.state.force[i], self.state.torque[i], slots_from,
+                                                              lo, hi, v_wall, g, t, last, pt, wt)
                     chunk = ti.atomic_add(self.claimed[parity], DEFERRED_CHUNK)
                 if moved:
                     ti.atomic_or(self.rebuild_due[parity], 1)

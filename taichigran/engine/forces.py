@@ -6,13 +6,19 @@ slots). The evaluation is split in two sweeps so that no particle's force is wri
 threads:
 
 1. ``owned_pair_forces`` (owner i): the contacts with the partners j > i. It sums i's side,
-   keeps the shear history in i's slot (``nlist.shear_history``) and *pushes* the force F on i
-   and the torque vector tor (zero when the spheres do not touch) into j's slot of the pair
-   (``nlist.pushed_force`` and ``nlist.pushed_torque``); j's side is -F and -r_j tor.
-2. ``complete_force`` (each i): subtracts the contributions pushed to it (in slot order), adds
-   gravity m g (g the vector of the gravity schedule, (0, 0, -9.81) m/s^2 by default), then the
-   six walls, in the order LAMMPS adds them (pairs, gravity, walls), then the user's extra force
-   terms (:mod:`~taichigran.engine.extra_forces`), compiled in.
+   keeps the shear history in i's slot (``nlist.shear_history``) and *pushes* j's side, -F and
+   -r_j tor (F the force on i, tor the torque vector, zero when the spheres do not touch):
+   either F and tor into j's slot of the pair (``nlist.pushed_force``, ``nlist.pushed_torque``)
+   or, where the owners of j's pairs run in the order of their indices on one thread (the CPU
+   workers' own particles), straight into j's sums (``nlist.arrived_force``,
+   ``nlist.arrived_torque``): that reads and writes one vec3 pair per particle instead of two
+   vec3 per contact, which counts where the step waits for memory (docs/performance.md).
+2. ``complete_force`` (each i): adds the sums of the contributions pushed to it, (0 - F_1) -
+   F_2 - ... in the order of the owners' indices, whether they arrived in the sums or in the
+   slots (the same bits either way), adds gravity m g (g the vector of the gravity schedule, (0,
+   0, -9.81) m/s^2 by default), then the six walls, in the order LAMMPS adds them (pairs,
+   gravity, walls), then the user's extra force terms (:mod:`~taichigran.engine.extra_forces`),
+   compiled in.
 """
 
 import taichi as ti
@@ -41,15 +47,20 @@ def with_bit(mask, k, value):
 
 @ti.func
 def owned_pair_forces(state: ti.template(), nlist: ti.template(), prm, i, dt, update_history,
-                      tangential: ti.template()):
+                      tangential: ti.template(), deferred: ti.template()):
     """Sweep 1 for particle i: the contacts with its partners j > i, each evaluated once.
 
-    Returns i's side (f, tau) [N, N m]; pushes F and tor into j's slot of the pair
-    (zero for an open contact); advances the histories in i's slots (an open contact's history
-    is forgotten: zero). Without friction every listed pair is evaluated and the result masked
-    by whether the spheres touch: the loop then has no branch that depends on the contacts, and
-    the processor overlaps consecutive contacts instead of guessing which ones touch (with
-    friction the contact is long enough that skipping the open ones pays)."""
+    Returns i's side (f, tau) [N, N m]; advances the histories in i's slots (an open contact's
+    history is forgotten: zero); pushes the contact to j: F and tor into j's slot of the pair
+    (zero for an open contact), or, where j's pushes are summed on arrival, -F and -r_j tor
+    into j's sums (``nlist.arrived_force``, ``arrived_torque``; nothing for an open contact).
+    ``deferred``: the CPU schedule's per-particle flags (1: that particle's pushes go to its
+    slots, 0: they are summed on arrival), or False: every push goes to the slots (the per-step
+    schedule, and the CPU workers' stolen chunks). Without friction every listed pair is
+    evaluated and the result masked by whether the spheres touch: the loop then has no branch
+    that depends on the contacts, and the processor overlaps consecutive contacts instead of
+    guessing which ones touch (with friction the contact is long enough that skipping the open
+    ones pays)."""
     f = vec3(0.0)
     tau = vec3(0.0)
     xi = state.position[i]
@@ -61,8 +72,14 @@ def owned_pair_forces(state: ti.template(), nlist: ti.template(), prm, i, dt, up
         j = nlist.partner[nlist.slot(i, k)]
         delta_x = xi - state.position[j]
         rsq = delta_x[0] * delta_x[0] + delta_x[1] * delta_x[1] + delta_x[2] * delta_x[2]
-        radsum = ri + state.radius[j]
+        rj = state.radius[j]
+        radsum = ri + rj
         touching = rsq < radsum * radsum
+        on_arrival = True
+        if ti.static(isinstance(deferred, bool)):
+            on_arrival = False
+        else:
+            on_arrival = deferred[j] == 0
         fc = vec3(0.0)
         if ti.static(tangential):
             tor = vec3(0.0)
@@ -70,15 +87,24 @@ def owned_pair_forces(state: ti.template(), nlist: ti.template(), prm, i, dt, up
             if touching:
                 fc, tor, s = pair_contact(state, prm, mi, vi, omega_ri, j, delta_x, rsq, radsum,
                                           nlist.shear_history[nlist.slot(i, k)], dt, update_history, tangential)
-            tau -= ri * tor
-            nlist.pushed_torque[nlist.slot(j, nlist.mirror[nlist.slot(i, k)])] = tor
+                tau -= ri * tor
+                if on_arrival:
+                    nlist.arrived_force[j] = nlist.arrived_force[j] - fc
+                    nlist.arrived_torque[j] = nlist.arrived_torque[j] - rj * tor
             nlist.shear_history[nlist.slot(i, k)] = s
+            if not on_arrival:
+                mirror = nlist.slot(j, nlist.mirror[nlist.slot(i, k)])
+                nlist.pushed_force[mirror] = fc
+                nlist.pushed_torque[mirror] = tor
         else:
             fc, _, _ = pair_contact(state, prm, mi, vi, omega_ri, j, delta_x, rsq, radsum, vec3(0.0), dt,
                                     update_history, tangential)
             fc = ti.select(touching, fc, vec3(0.0))
+            if on_arrival:
+                nlist.arrived_force[j] = nlist.arrived_force[j] - fc
+            else:
+                nlist.pushed_force[nlist.slot(j, nlist.mirror[nlist.slot(i, k)])] = fc
         f += fc
-        nlist.pushed_force[nlist.slot(j, nlist.mirror[nlist.slot(i, k)])] = fc
     return f, tau
 
 
@@ -98,14 +124,32 @@ def pair_contact(state: ti.template(), prm, mi, vi, omega_ri, j, delta_x, rsq, r
 
 
 @ti.func
-def pushed_pair_forces(state: ti.template(), nlist: ti.template(), i, f, tau, tangential: ti.template()):
-    """f, tau plus i's side of the pairs owned by its partners j < i, in slot order: f - F and
-    tau - r_i tor with the F and tor the owner pushed (zero for open contacts)."""
+def pushed_pair_forces(state: ti.template(), nlist: ti.template(), i, f, tau, on_arrival: ti.template(), slots_from,
+                       tangential: ti.template()):
+    """f, tau plus i's side of the pairs owned by its partners j < i: f + S_F and tau + S_tau,
+    S_F = (0 - F_1) - F_2 - ... and S_tau = (0 - r_i tor_1) - r_i tor_2 - ... over the owners
+    in the order of their indices, with the F and tor each owner pushed (zero for open
+    contacts). on_arrival (compile-time): the pushes of the owners below ``slots_from`` were
+    summed on arrival, in that order, into ``nlist.arrived_force``, ``arrived_torque`` (read and
+    cleared here), and the others are in i's slots; else all of them are in i's slots. The
+    sums are the same bits either way."""
     ri = state.radius[i]
-    for k in range(nlist.first_owned[i]):  # the partners j < i
-        f -= nlist.pushed_force[nlist.slot(i, k)]
+    sum_f = vec3(0.0)
+    sum_tau = vec3(0.0)
+    if ti.static(on_arrival):
+        sum_f = nlist.arrived_force[i]
+        nlist.arrived_force[i] = vec3(0.0)
         if ti.static(tangential):
-            tau -= ri * nlist.pushed_torque[nlist.slot(i, k)]
+            sum_tau = nlist.arrived_torque[i]
+            nlist.arrived_torque[i] = vec3(0.0)
+    for k in range(nlist.first_owned[i]):  # the partners j < i
+        if nlist.partner[nlist.slot(i, k)] >= slots_from:
+            sum_f -= nlist.pushed_force[nlist.slot(i, k)]
+            if ti.static(tangential):
+                sum_tau -= ri * nlist.pushed_torque[nlist.slot(i, k)]
+    f += sum_f
+    if ti.static(tangential):
+        tau += sum_tau
     return f, tau
 
 
@@ -172,12 +216,14 @@ def add_wall_forces(state: ti.template(), prm, i, f, tau, lo, hi, v_wall, dt, up
 
 
 @ti.func
-def complete_force(state: ti.template(), nlist: ti.template(), prm, extra: ti.template(), i, f, tau, lo, hi, v_wall, g,
-                   t, dt, update_history, pair_tangential: ti.template(), wall_tangential: ti.template()):
+def complete_force(state: ti.template(), nlist: ti.template(), prm, extra: ti.template(), i, f, tau,
+                   on_arrival: ti.template(), slots_from, lo, hi, v_wall, g, t, dt, update_history,
+                   pair_tangential: ti.template(), wall_tangential: ti.template()):
     """Sweep 2 for particle i (after sweep 1 of the owners of all its pairs): F_i and tau_i are the owned
-    pair contacts, the pushed ones, gravity m g (g [m/s^2], vec3), the walls, then the ``extra``
+    pair contacts, the pushed ones (on_arrival, slots_from: where they are, see
+    :func:`pushed_pair_forces`), gravity m g (g [m/s^2], vec3), the walls, then the ``extra``
     force terms (an :class:`~taichigran.engine.extra_forces.ExtraForceTerms`) at shaking time t [s]."""
-    f, tau = pushed_pair_forces(state, nlist, i, f, tau, pair_tangential)
+    f, tau = pushed_pair_forces(state, nlist, i, f, tau, on_arrival, slots_from, pair_tangential)
     f += state.mass[i] * g  # along z: f_z + m (-g_z) = f_z - m g_z, bitwise
     f, tau = add_wall_forces(state, prm, i, f, tau, lo, hi, v_wall, dt, update_history, wall_tangential)
     return extra.add(state, i, t, f, tau)

@@ -47,10 +47,10 @@ class PerStepSchedule:
         t = self.ops.shaking_time(self.ops.shaking_steps[None])
         self.ops.rebuild_if_requested()
         for i in range(self.n):
-            f, tau = self.ops.owned_forces_particle(i, update_history, pt)
+            f, tau = self.ops.owned_forces_particle(i, update_history, pt, False)
             self.ops.store_forces_particle(i, f, tau)
         for i in range(self.n):
-            f, tau = self.ops.complete_force_particle(i, self.ops.state.force[i], self.ops.state.torque[i],
+            f, tau = self.ops.complete_force_particle(i, self.ops.state.force[i], self.ops.state.torque[i], False, 0,
                                                       self.ops.wall_lo[None], self.ops.wall_hi[None],
                                                       self.ops.wall_velocity[None], self.ops.g[None], t,
                                                       update_history, pt, wt)

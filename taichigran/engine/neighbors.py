@@ -90,9 +90,15 @@ class NeighborList:
         self.pushed_force = self.shear_history  # [N], in the partner's slots (j < i): the same field
         self.pushed_torque = ti.Vector.field(3, ti.f64)
         slots = self.n * self.capacity
-        fb.dense(ti.i, slots).place(self.partner, self.mirror)
+        fb.dense(ti.i, slots).place(self.partner)  # read for every owned pair
+        fb.dense(ti.i, slots).place(self.mirror)  # read for the pushes to the slots
         fb.dense(ti.i, slots).place(self.shear_history)
         fb.dense(ti.i, slots).place(self.pushed_torque)
+        # the pushes summed on arrival (CPU schedule): S_F [N], S_tau [N m] (forces.pushed_pair_forces)
+        self.arrived_force = ti.Vector.field(3, ti.f64)
+        self.arrived_torque = ti.Vector.field(3, ti.f64)
+        fb.dense(ti.i, self.n).place(self.arrived_force)
+        fb.dense(ti.i, self.n).place(self.arrived_torque)
         self.count = ti.field(ti.i32)
         self.first_owned = ti.field(ti.i32)
         self.x_ref = ti.Vector.field(3, ti.f64)
@@ -130,6 +136,8 @@ class NeighborList:
     def clear_history(self) -> None:
         self.shear_history.fill(0.0)
         self.pushed_torque.fill(0.0)
+        self.arrived_force.fill(0.0)
+        self.arrived_torque.fill(0.0)
         self.count.fill(0)
         self.request_rebuild()
 

@@ -141,10 +141,11 @@ class StepOperations:
         return self.nlist.moved_too_far(self.state, i, displacement)
 
     @ti.func
-    def owned_forces_particle(self, i, update_history, pt: ti.template()):
-        """Sweep 1 of particle i: its owned pair contacts (pt: pair friction on); returns i's
-        side (f [N], tau [N m])."""
-        return owned_pair_forces(self.state, self.nlist, self.prm[None], i, self.dt[None], update_history, pt)
+    def owned_forces_particle(self, i, update_history, pt: ti.template(), deferred: ti.template()):
+        """Sweep 1 of particle i: its owned pair contacts (pt: pair friction on; deferred: see
+        :func:`~taichigran.engine.forces.owned_pair_forces`); returns i's side (f [N], tau [N m])."""
+        return owned_pair_forces(self.state, self.nlist, self.prm[None], i, self.dt[None], update_history, pt,
+                                 deferred)
 
     @ti.func
     def store_forces_particle(self, i, f, tau):
@@ -153,22 +154,26 @@ class StepOperations:
         self.state.torque[i] = tau
 
     @ti.func
-    def complete_force_particle(self, i, f, tau, lo, hi, v_wall, g, t, update_history, pt: ti.template(),
-                                wt: ti.template()):
+    def complete_force_particle(self, i, f, tau, on_arrival: ti.template(), slots_from, lo, hi, v_wall, g, t,
+                                update_history, pt: ti.template(), wt: ti.template()):
         """Sweep 2 of particle i, from its owned contacts' (f [N], tau [N m]): the pushed pair
-        forces, gravity g [m/s^2], the walls at lo, hi [m] moving at v_wall [m/s] (wt: wall
-        friction on), the extra force terms at shaking time t [s]; returns the complete (f, tau)."""
-        return complete_force(self.state, self.nlist, self.prm[None], self.extra, i, f, tau, lo, hi, v_wall, g, t,
-                              self.dt[None], update_history, pt, wt)
+        forces (on_arrival, slots_from: where they are, see
+        :func:`~taichigran.engine.forces.pushed_pair_forces`), gravity g [m/s^2], the walls at
+        lo, hi [m] moving at v_wall [m/s] (wt: wall friction on), the extra force terms at
+        shaking time t [s]; returns the complete (f, tau)."""
+        return complete_force(self.state, self.nlist, self.prm[None], self.extra, i, f, tau, on_arrival, slots_from,
+                              lo, hi, v_wall, g, t, self.dt[None], update_history, pt, wt)
 
     @ti.func
-    def finish_particle(self, i, f, tau, lo, hi, v_wall, g, t, last, pt: ti.template(), wt: ti.template()):
-        """Sweep 2 of particle i from its owned contacts' (f [N], tau [N m]) (g [m/s^2], t the
+    def finish_particle(self, i, f, tau, slots_from, lo, hi, v_wall, g, t, last, pt: ti.template(),
+                        wt: ti.template()):
+        """Sweep 2 of particle i from its owned contacts' (f [N], tau [N m]) (the pushes of the
+        owners below slots_from summed on arrival, the others' in its slots; g [m/s^2], t the
         shaking time [s]), then the kicks and drift of the next step, or at the last step the
         final half kick, after storing the force and torque (only the call's last force
         evaluation is kept: the kicks within it take them from registers); returns 1 when it
         moved too far for the list."""
-        f, tau = self.complete_force_particle(i, f, tau, lo, hi, v_wall, g, t, 1, pt, wt)
+        f, tau = self.complete_force_particle(i, f, tau, True, slots_from, lo, hi, v_wall, g, t, 1, pt, wt)
         moved = 0
         if last:
             self.store_forces_particle(i, f, tau)

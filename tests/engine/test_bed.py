@@ -28,8 +28,10 @@ def test_insertion_is_random_and_non_overlapping():
 
 
 def test_settled_bed_weight_rests_on_the_floor():
+    # a frictionless bed comes to rest after 0.2-1.4 s here, depending on the seed and on the
+    # round-off of the summation order (six seeds, docs/performance.md 2026-12-23): give it 2 s
     cfg = small_config(**{"particles.count": 250, "box.size": [1e-3, 1e-3, 1.5e-3], "run.dt": 5e-7,
-                          "settle.ke_threshold": 1e-9})
+                          "settle.ke_threshold": 1e-9, "settle.max_time": 2.0})
     sim = Simulation(cfg)
     sim.insert_particles()
     t = sim.settle()

@@ -73,10 +73,15 @@ def test_trajectory_does_not_depend_on_the_skin_and_checkpoints_move_between_ski
 def test_pair_slots_owner_history_and_pushes():
     """Each pair is evaluated once, by its owner (the lower index): the owner's slot holds the
     history (cleared when the contact opens), the partner's slot the owner's force and the torque
-    vector (zero for an open contact), which the partner subtracts; rows are sorted by partner index."""
+    vector (zero for an open contact), which the partner subtracts; rows are sorted by partner index.
+    The last step runs the per-step kernels (a force hook selects them), which push every contact
+    into the slots; the CPU workers sum most pushes on arrival instead, and leave the sums clear."""
     sim = frictional_pile()
     sim.settle()
-    sim.step(2000)
+    sim.step(1999)
+    assert not sim.nlist.arrived_force.to_numpy().any() and not sim.nlist.arrived_torque.to_numpy().any()
+    sim.force_hooks.append(lambda s: None)
+    sim.step(1)
     nl = sim.nlist.to_numpy()
     mirror = sim.nlist.rows(sim.nlist.mirror)
     history = sim.nlist.rows(sim.nlist.shear_history)  # the owner's slots
