@@ -142,11 +142,12 @@ def pushed_pair_forces(state: ti.template(), nlist: ti.template(), i, f, tau, on
         if ti.static(tangential):
             sum_tau = nlist.arrived_torque[i]
             nlist.arrived_torque[i] = vec3(0.0)
-    for k in range(nlist.first_owned[i]):  # the partners j < i
-        if nlist.partner[nlist.slot(i, k)] >= slots_from:
-            sum_f -= nlist.pushed_force[nlist.slot(i, k)]
-            if ti.static(tangential):
-                sum_tau -= ri * nlist.pushed_torque[nlist.slot(i, k)]
+    if slots_from < i:  # else no owner j < i pushed to the slots
+        for k in range(nlist.first_owned[i]):  # the partners j < i
+            if nlist.partner[nlist.slot(i, k)] >= slots_from:
+                sum_f -= nlist.pushed_force[nlist.slot(i, k)]
+                if ti.static(tangential):
+                    sum_tau -= ri * nlist.pushed_torque[nlist.slot(i, k)]
     f += sum_f
     if ti.static(tangential):
         tau += sum_tau
