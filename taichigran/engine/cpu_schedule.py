@@ -8,13 +8,14 @@ kicks, drift) in the same pass as their first sweep, while their data are in cac
 deferred arrive from one thread in the order of the owners' indices and are summed on arrival;
 those to a deferred particle, and those of stolen chunks (below), go to the list's slots, from
 which the particle's second sweep adds them in the same order (:mod:`~taichigran.engine.forces`).
-A worker done with its slice does the first sweep of the chunks left at the top of a slower worker's slice instead of waiting
-(*stealing*; they meet through per-slice chunk counters). After a barrier all workers share out
-the second sweeps of the deferred and the stolen particles; a second barrier ends the step (then
-the rotations, in a loop of their own). The slices are split by work at each rebuild, plus
-corrections learned from the workers (*load balance*: every REBALANCE_STEPS steps a bound moves
-by 1/BOUND_STEP_FRACTION of a slice, shrinking the slice that lost more chunks to the others or,
-with none lost, of the worker that waited less at the first barrier).
+A worker done with its slice does the first sweep of the chunks left at the top of a slower
+worker's slice instead of waiting (*stealing*; they meet through per-slice chunk counters).
+After a barrier all workers share out the second sweeps of the deferred and the stolen
+particles; a second barrier ends the step (then the rotations, in a loop of their own). The
+slices are split by work at each rebuild, plus corrections learned from the workers (*load
+balance*: every REBALANCE_STEPS steps a bound moves by 1/BOUND_STEP_FRACTION of a slice,
+shrinking the slice that lost more chunks to the others or, with none lost, of the worker that
+waited less at the first barrier).
 
 The schedule changes which thread does what, never the arithmetic: it runs the
 :class:`~taichigran.engine.step.StepOperations` in the order the per-step kernels do. Launching
@@ -265,8 +266,9 @@ class WorkerSchedule:
     def _steal_chunks(self, v, parity, pt: ti.template()):
         """The first sweep of the chunks left at the top of worker v's slice, one at a time, until
         v's own pass meets them; their second sweep waits for the barrier (they are counted in
-        stolen_chunks), and their pushes go to the slots. A chunk's first sweep reads only the partners j > i, none of which has
-        drifted yet, and v's second sweeps below them read none of them."""
+        stolen_chunks), and their pushes go to the slots. A chunk's first sweep reads only the
+        partners j > i, none of which has drifted yet, and v's second sweeps below them read none
+        of them."""
         vb = ti.atomic_or(self.bounds[v], 0)
         ve = ti.atomic_or(self.bounds[v + 1], 0)
         n_chunks = (ve - vb + OWN_CHUNK - 1) // OWN_CHUNK

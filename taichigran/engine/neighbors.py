@@ -8,8 +8,9 @@ shear history s [m] (``shear_history``); in the partner's slot, the force F [N] 
 that the owner pushes at each force evaluation (``pushed_force``; the partner's force is -F),
 next to the pushed torque vector (``pushed_torque``); the CPU workers sum most pushes on
 arrival instead, in the per-particle ``arrived_force`` and ``arrived_torque``
-(:mod:`taichigran.engine.forces`). The list is rebuilt when a particle has moved more than skin/2 since the last build, relative to the
-container (whose motion moves the whole bed without changing any pair distance). Rows are sorted
+(:mod:`taichigran.engine.forces`). The list is rebuilt when a particle has moved more than
+skin/2 since the last build, relative to the container (whose motion moves the whole bed
+without changing any pair distance). Rows are sorted
 by partner index: the partners j < i come first, the owned ones from ``first_owned[i]`` on, and
 the contacts are summed in that order whenever the list was built. A rebuild keeps the surviving
 partners with their history and inserts the new ones in order, so the history survives rebuilds
