@@ -9,7 +9,12 @@ processor overlaps more consecutive contacts (frictional steps 10-11 % shorter i
 w x del = (r_omega x del) / r (the cross product does not wait for 1/r); and the history's
 normal part (s . n) n is taken from the old history, before the increment v_tr dt is added
 (LAMMPS projects the sum; v_tr . n is zero up to round-off, so only a round-off-sized term
-differs). The two agree to round-off. The engine
+differs). The two agree to round-off. The Coulomb test itself is unpredictable for the
+processor (about half the contacts of a settled bed slide) and resolves late in the chain, so a
+wrong guess discards the next contacts' overlapped work: the caller passes the outcome of the
+contact's previous evaluation (``slid_hint``), and a contact that slid then is rescaled
+without a branch on the test, by selections that give the branch's bits (frictional steps 7-9 %
+shorter in A/B runs, docs/performance.md). The hint changes the speed, never a result. The engine
 evaluates each pair once (by its owner, see :mod:`taichigran.engine.forces`) and gives the
 partner exactly -F and the same torque vector, so momentum is conserved to round-off.
 """
@@ -26,7 +31,7 @@ ContactLaw = ti.types.struct(kn=ti.f64, kt=ti.f64, gamma_n=ti.f64, gamma_t=ti.f6
 
 
 @ti.func
-def hooke_history(delta_x, rsq, radsum, v_rel, r_omega, m_eff, law, shear, dt, update_history,
+def hooke_history(delta_x, rsq, radsum, v_rel, r_omega, m_eff, law, shear, dt, update_history, slid_hint,
                   tangential: ti.template()):
     """Force on i and the torque vector of one touching contact (MODEL.md section 2):
 
@@ -40,11 +45,14 @@ def hooke_history(delta_x, rsq, radsum, v_rel, r_omega, m_eff, law, shear, dt, u
     r_omega: r_i omega_i + r_j omega_j (r_i omega_i for a wall) [m/s]; m_eff [kg];
     law: the :data:`ContactLaw` (pair or wall); shear: the contact's shear history s [m]
     (vec3); update_history: 0 during a setup force computation (s is not advanced then, as in
-    LAMMPS); tangential: compile-time switch, False when xmu = 0 (then F_t = 0 exactly and there
-    is no torque).
+    LAMMPS); slid_hint: 1 where the contact slid at its previous evaluation (the last value
+    returned as ``slid``), else 0: which code path to take, the same result either way;
+    tangential: compile-time switch, False when xmu = 0 (then F_t = 0 exactly and there is no
+    torque).
 
-    Returns (F_i [N], tor [N], shear [m]); the caller adds F_i to i (and -F_i to j) and
-    subtracts r_i tor from the torque of i (r_j tor from j).
+    Returns (F_i [N], tor [N], shear [m], slid: 1 where |F_t| reached the Coulomb limit, else 0);
+    the caller adds F_i to i (and -F_i to j) and subtracts r_i tor from the torque of i (r_j tor
+    from j).
     """
     r = ti.sqrt(rsq)
     rsqinv = 1.0 / rsq
@@ -58,6 +66,7 @@ def hooke_history(delta_x, rsq, radsum, v_rel, r_omega, m_eff, law, shear, dt, u
     force = delta_x * ccel
     tor = vec3(0.0)
     new_shear = shear
+    slid = 0
     if ti.static(tangential):
         v_n = delta_x * vnnr * rsqinv
         v_t = v_rel - v_n
@@ -83,13 +92,22 @@ def hooke_history(delta_x, rsq, radsum, v_rel, r_omega, m_eff, law, shear, dt, u
         # Coulomb limit Fn_lim = xmu |kn delta - m_eff gamma_n (v_r . n)|; |F_t| > Fn_lim is
         # tested on the squares, so that the square root is taken only for sliding contacts
         fn = law.xmu * ti.abs(ccel * r)
-        if fs_sq > fn * fn:
+        capped = fs_sq > fn * fn
+        if slid_hint:  # it slid last time, so likely now: the rescaling as selections
+            ratio = fn / ti.sqrt(fs_sq)
+            rescaled = capped and s_unprojected.dot(s_unprojected) != 0.0
+            s_capped = ti.select(rescaled, ratio * (s + damp_t / law.kt) - damp_t / law.kt, s)
+            f_capped = ti.select(rescaled, f_t * ratio, ti.select(capped, vec3(0.0), f_t))
+            s = s_capped  # (new names: Taichi 1.7 misreads a vector rebound to its own selection)
+            f_t = f_capped
+        elif capped:
             fs = ti.sqrt(fs_sq)
             if s_unprojected.dot(s_unprojected) != 0.0:
                 s = (fn / fs) * (s + damp_t / law.kt) - damp_t / law.kt
                 f_t *= fn / fs
             else:
                 f_t = vec3(0.0)
+        slid = ti.select(capped, 1, 0)
         force += f_t
         # tor = (del x F_t) / r
         tor = rinv * vec3(
@@ -98,4 +116,4 @@ def hooke_history(delta_x, rsq, radsum, v_rel, r_omega, m_eff, law, shear, dt, u
             delta_x[0] * f_t[1] - delta_x[1] * f_t[0],
         )
         new_shear = s
-    return force, tor, new_shear
+    return force, tor, new_shear, slid

@@ -56,7 +56,9 @@ def owned_pair_forces(state: ti.template(), nlist: ti.template(), prm, i, dt, up
     into j's sums (``nlist.arrived_force``, ``arrived_torque``; nothing for an open contact).
     ``deferred``: the CPU schedule's per-particle flags (1: that particle's pushes go to its
     slots, 0: they are summed on arrival), or False: every push goes to the slots (the per-step
-    schedule, and the CPU workers' stolen chunks). Without friction every listed pair is
+    schedule, and the CPU workers' stolen chunks). With friction each owned slot keeps whether
+    its contact slid at the last evaluation (``nlist.slid``), the hint of
+    :func:`~taichigran.engine.contacts.hooke_history`. Without friction every listed pair is
     evaluated and the result masked by whether the spheres touch: the loop then has no branch
     that depends on the contacts, and the processor overlaps consecutive contacts instead of
     guessing which ones touch (with friction the contact is long enough that skipping the open
@@ -85,8 +87,13 @@ def owned_pair_forces(state: ti.template(), nlist: ti.template(), prm, i, dt, up
             tor = vec3(0.0)
             s = vec3(0.0)
             if touching:
-                fc, tor, s = pair_contact(state, prm, mi, vi, omega_ri, j, delta_x, rsq, radsum,
-                                          nlist.shear_history[nlist.slot(i, k)], dt, update_history, tangential)
+                hint = ti.cast(nlist.slid[nlist.slot(i, k)], ti.i32)
+                slid = 0
+                fc, tor, s, slid = pair_contact(state, prm, mi, vi, omega_ri, j, delta_x, rsq, radsum,
+                                                nlist.shear_history[nlist.slot(i, k)], dt, update_history, hint,
+                                                tangential)
+                if slid != hint:
+                    nlist.slid[nlist.slot(i, k)] = ti.cast(slid, ti.u8)
                 tau -= ri * tor
                 if on_arrival:
                     nlist.arrived_force[j] = nlist.arrived_force[j] - fc
@@ -97,8 +104,8 @@ def owned_pair_forces(state: ti.template(), nlist: ti.template(), prm, i, dt, up
                 nlist.pushed_force[mirror] = fc
                 nlist.pushed_torque[mirror] = tor
         else:
-            fc, _, _ = pair_contact(state, prm, mi, vi, omega_ri, j, delta_x, rsq, radsum, vec3(0.0), dt,
-                                    update_history, tangential)
+            fc, _, _, _ = pair_contact(state, prm, mi, vi, omega_ri, j, delta_x, rsq, radsum, vec3(0.0), dt,
+                                       update_history, 0, tangential)
             fc = ti.select(touching, fc, vec3(0.0))
             if on_arrival:
                 nlist.arrived_force[j] = nlist.arrived_force[j] - fc
@@ -110,17 +117,17 @@ def owned_pair_forces(state: ti.template(), nlist: ti.template(), prm, i, dt, up
 
 @ti.func
 def pair_contact(state: ti.template(), prm, mi, vi, omega_ri, j, delta_x, rsq, radsum, shear, dt,
-                 update_history, tangential: ti.template()):
+                 update_history, slid_hint, tangential: ti.template()):
     """hooke_history for the pair (i, j) (MODEL.md section 2): m_eff = m_i m_j / (m_i + m_j),
     v_r = v_i - v_j, r_omega = r_i omega_i + r_j omega_j; returns (F_i [N], tor [N], new shear
-    [m]). mi [kg], vi [m/s], omega_ri = r_i omega_i [m/s]: particle i's, read once for all its
-    contacts."""
+    [m], slid). mi [kg], vi [m/s], omega_ri = r_i omega_i [m/s]: particle i's, read once for all
+    its contacts; slid_hint: see :func:`~taichigran.engine.contacts.hooke_history`."""
     mj = state.mass[j]
     m_eff = mi * mj / (mi + mj)
     v_rel = vi - state.velocity[j]
     r_omega = omega_ri + state.radius[j] * state.angular_velocity[j]
     return hooke_history(delta_x, rsq, radsum, v_rel, r_omega, m_eff, prm.pair, shear, dt, update_history,
-                         tangential)
+                         slid_hint, tangential)
 
 
 @ti.func
@@ -172,8 +179,8 @@ def wall_contact(state: ti.template(), prm, i, k: ti.template(), lo, hi, v_wall,
         if ti.static(tangential):
             if has_bit(state.wall_sheared[i], k):
                 shear = state.wall_shear[i, k]
-        fc, tor, s = hooke_history(delta_x, rsq, ri, state.velocity[i] - v_wall, ri * state.angular_velocity[i],
-                                   state.mass[i], prm.wall, shear, dt, update_history, tangential)
+        fc, tor, s, _ = hooke_history(delta_x, rsq, ri, state.velocity[i] - v_wall, ri * state.angular_velocity[i],
+                                      state.mass[i], prm.wall, shear, dt, update_history, 0, tangential)
     return fc, tor, s, touching
 
 

@@ -96,6 +96,11 @@ class NeighborList:
         fb.dense(ti.i, slots).place(self.mirror)  # read for the pushes to the slots
         fb.dense(ti.i, slots).place(self.shear_history)
         fb.dense(ti.i, slots).place(self.pushed_torque)
+        # in the owner's slots: 1 where the contact slid at its last evaluation, the Coulomb test's
+        # branch hint (contacts.hooke_history): it decides the speed only, never a result, so
+        # rebuilds, reorders and checkpoints leave it as it is
+        self.slid = ti.field(ti.u8)
+        fb.dense(ti.i, slots).place(self.slid)
         # the pushes summed on arrival (CPU schedule): S_F [N], S_tau [N m] (forces.pushed_pair_forces)
         self.arrived_force = ti.Vector.field(3, ti.f64)
         self.arrived_torque = ti.Vector.field(3, ti.f64)

@@ -49,12 +49,13 @@ def bytes_per_particle(capacity: int) -> int:
     """Bytes of the Taichi fields per particle, for ``capacity`` partner slots: the state
     (position, velocity, angular velocity, force, torque, int omega: 6 vec3; orientation;
     radius, mass, int |omega|; wall shear 6 x vec3 and its mask), the
-    Verlet list (partner id, mirror slot, shear vec3 and pushed torque vec3 per slot; the two
+    Verlet list (partner id, mirror slot, shear vec3, pushed torque vec3 and the sliding hint
+    byte per slot; the two
     vec3 sums of the pushes that arrived; count, first owned slot, reference position, cell
     index, cell order, touching partners), the CPU schedule's deferred flag and list, and the
     reorder's permutation and its inverse."""
     state = 8 * (6 * 3 + 4 + 3) + 8 * 6 * 3 + 4
-    neighbor_list = capacity * (4 + 4 + 24 + 24) + 24 + 24 + 4 + 4 + 24 + 4 + 4 + 4
+    neighbor_list = capacity * (4 + 4 + 24 + 24 + 1) + 24 + 24 + 4 + 4 + 24 + 4 + 4 + 4
     schedule = 4 + 4
     reorder = 4 + 4
     return state + neighbor_list + schedule + reorder

@@ -113,3 +113,32 @@ def test_frictionless_contact_applies_no_torque():
     s = sim.get_state()
     assert np.array_equal(s["angular_velocity"], w)
     assert np.abs(s["velocity"][:, 1]).max() > 1e-3  # they did collide (obliquely)
+
+
+def test_the_sliding_hint_chooses_the_code_path_never_the_result():
+    """The Coulomb rescaling has two forms, a branch (contacts that stuck last time) and
+    selections (those that slid, by the per-slot hint nlist.slid): forcing every contact through
+    either form gives the trajectory of the hinted run, bitwise, in a lattice of spinning spheres
+    0.5 % overlapped, where the sliding contacts go from a fifth to two thirds of them."""
+    from support.engine_cases import frictional_pile, trajectory
+
+    runs, sliding = {}, []
+    for forced in (None, 0, 1):
+        sim = frictional_pile(n=125, seed=11, **{"particles.polydispersity": 0.0})
+        d = 2.0 * sim.get_state()["radius"][0]
+        g = np.arange(5) * 0.995 * d + 0.6 * d
+        rng = np.random.default_rng(1)
+        sim.set_state(position=np.stack(np.meshgrid(g, g, g, indexing="ij"), -1).reshape(-1, 3),
+                      velocity=rng.normal(0, 0.05, (125, 3)), angular_velocity=rng.normal(0, 3e3, (125, 3)))
+        out = []
+        for _ in range(50):
+            if forced is not None:
+                sim.nlist.slid.fill(forced)
+            out += trajectory(sim, [1])
+            if forced is None:
+                sliding.append(int(sim.nlist.slid.to_numpy().sum()))
+        runs[forced] = np.array(out)
+    contacts = 300  # the lattice's nearest neighbours, all touching
+    assert 0.1 * contacts < sliding[0] and sliding[-1] < 0.9 * contacts and sliding[-1] > 0.5 * contacts
+    assert np.array_equal(runs[0], runs[None])
+    assert np.array_equal(runs[1], runs[None])
