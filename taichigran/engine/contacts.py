@@ -13,7 +13,7 @@ differs). The two agree to round-off. The Coulomb test itself is unpredictable f
 processor (about half the contacts of a settled bed slide) and resolves late in the chain, so a
 wrong guess discards the next contacts' overlapped work: the caller passes the outcome of the
 contact's previous evaluation (``slid_hint``), and a contact that slid then is rescaled
-without a branch on the test, by selections that give the branch's bits (frictional steps 7-9 %
+without a branch on the test, by selections that give the branch's bits (frictional steps 6-11 %
 shorter in A/B runs, docs/performance.md). The hint changes the speed, never a result. The engine
 evaluates each pair once (by its owner, see :mod:`taichigran.engine.forces`) and gives the
 partner exactly -F and the same torque vector, so momentum is conserved to round-off.
