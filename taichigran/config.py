@@ -193,8 +193,9 @@ class Neighbor:
 
 @dataclass
 class Run:
-    """dt: time step [s]; seed: RNG seed (insertion, sizes); arch: Taichi backend
-    (cpu, gpu, cuda, vulkan, metal); threads: CPU threads (0 = all cores)."""
+    """dt: time step [s]; seed: RNG seed (insertion, sizes); arch: Taichi backend of the engine
+    (:data:`ENGINE_ARCHS`: cpu, cuda, or gpu for the best GPU backend, which must then be CUDA);
+    threads: CPU threads (0 = all cores)."""
 
     dt: float = 1e-7
     seed: int = 1
@@ -294,7 +295,11 @@ SECTIONS = {
 _ALIASES = {("initial", "from"): "source"}
 _TOML_NAMES = {(s, attr): key for (s, key), attr in _ALIASES.items()}
 
-ARCHS = ("cpu", "gpu", "cuda", "vulkan", "metal", "opengl")
+ARCHS = ("cpu", "gpu", "cuda", "vulkan", "metal", "opengl")  # Taichi's backends (the renderers take any)
+#: the backends the engine runs on (run.arch; gpu: the best GPU backend Taichi finds, which must
+#: be CUDA): the engine computes in f64, and Taichi's vulkan, metal and opengl backends do not
+#: compile its 64-bit sin and cos (vulkan), or any f64 (metal)
+ENGINE_ARCHS = ("cpu", "cuda", "gpu")
 #: the packing-fraction definitions (taichigran.analysis.packing), for initial.packing_definition
 PACKING_DEFINITIONS = ("centers", "surfaces", "bulk", "core")
 
@@ -765,8 +770,11 @@ def validate(cfg: Config) -> None:
     _positive("settle.check_interval", cfg.settle.check_interval)
     _non_negative("neighbor.skin", cfg.neighbor.skin)
     _positive("run.dt", cfg.run.dt)
-    if cfg.run.arch not in ARCHS:
-        raise InputError(f"run.arch must be one of {', '.join(ARCHS)}, got {cfg.run.arch!r}")
+    if cfg.run.arch in ARCHS and cfg.run.arch not in ENGINE_ARCHS:
+        raise InputError(f"run.arch = {cfg.run.arch!r}: the engine computes in f64, which Taichi's {cfg.run.arch} "
+                         f"backend does not compile; use cpu or cuda")
+    if cfg.run.arch not in ENGINE_ARCHS:
+        raise InputError(f"run.arch must be one of {', '.join(ENGINE_ARCHS)}, got {cfg.run.arch!r}")
     if cfg.run.threads < 0:
         raise InputError(f"run.threads must be >= 0, got {cfg.run.threads}")
     o = cfg.output

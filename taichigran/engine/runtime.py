@@ -14,6 +14,10 @@ import os
 
 _current: dict | None = None
 
+#: Taichi backends that cannot compile the engine: its f64 sin and cos (vulkan and the other
+#: SPIR-V backends), any f64 (metal)
+NO_ENGINE_BACKENDS = ("vulkan", "metal", "opengl", "gles", "dx11", "dx12")
+
 _ARCH_NAMES = {"cpu": "cpu", "gpu": "gpu", "cuda": "cuda", "vulkan": "vulkan", "metal": "metal", "opengl": "opengl"}
 
 

@@ -54,7 +54,7 @@ from .forces import ForceParameters
 from .gravity import ConstantGravity, FunctionGravity, GravitySchedule, PiecewiseGravity, load_function, schedule_points
 from .motions import BUILT_IN, kind_parameters, load_motion
 from .ordering import ParticleOrder, ReorderPolicy, engine_order
-from .runtime import init_taichi
+from .runtime import NO_ENGINE_BACKENDS, init_taichi
 
 
 class Simulation:
@@ -104,6 +104,14 @@ class Simulation:
         masses = cfg.particles.density * 4.0 / 3.0 * math.pi * radii**3
         stability.check_time_step(cfg, m_min=float(masses.min()))
         self.device = init_taichi(cfg.run.arch, cfg.run.threads)
+        if self.device["backend"] in NO_ENGINE_BACKENDS:
+            backend = self.device["backend"]
+            if self.device["reused"]:
+                raise InputError(f"Taichi was initialized earlier in this process on its {backend} backend, which "
+                                 f"cannot compile the engine's f64 arithmetic; create the Simulation first, or "
+                                 f"initialize Taichi on cpu or cuda")
+            raise InputError(f"run.arch = {cfg.run.arch!r} gave Taichi's {backend} backend, which cannot compile the "
+                             f"engine's f64 arithmetic; use cpu or cuda")
         self.workers = 0
         if self.device["backend"] in ("x64", "arm64"):
             # spinning workers need a core each: never more than the cores this process may use

@@ -54,6 +54,7 @@ BAD_SETS = [
     (["--set", "shaking.duration=-1"], "shaking.duration must be >= 0"),
     (["--set", "output.msd_waiting_times=[5.0]"], "beyond shaking.duration"),
     (["--set", "run.arch=abacus"], "run.arch must be one of"),
+    (["--set", "run.arch=vulkan"], "the engine computes in f64, which Taichi's vulkan backend does not compile"),
     (["--set", "nosuchsection.key=1"], "unknown config section"),
 ]
 
