@@ -18,7 +18,8 @@ in :meth:`Run.create` before anything is written (force hooks are compiled into 
 observables and callbacks become operations), their files are copied into ``RUN/hooks/`` with
 their sha256, which the checkpoint keeps: :meth:`Run.resume` refuses a changed file unless
 ``allow_changed_code``. From Python, :meth:`Run.add_observable` and :meth:`Run.add_callback` add
-more before :meth:`Run.execute`. A callback may end the run cleanly (``ctx.stop()``: status
+more before :meth:`Run.execute` (on a resumed run, add them again: an observable's record goes
+on). A callback may end the run cleanly (``ctx.stop()``: status
 ``done``, the last frame, observables and a checkpoint written); user code that raises or
 returns NaN ends it as a SimulationError naming the hook and the step (the CLI exits 3; the data
 written so far and the last checkpoint stay).
@@ -49,7 +50,7 @@ from ..config import Config, config_from_toml
 from ..errors import ExitCode, InputError, SimulationError
 from .directory import RunDirectoryLock, check_output_dir, load_run_config, prepare_output_dir, record_code
 from .plan import Plan, record_throughput
-from .operations import HookError
+from .operations import HookError, RecordObservable, RunCallback
 from .progress import COMPILING, Progress, RunLog
 from .user_code import UserCode
 from ..model.shaking import describe as describe_motion
@@ -238,16 +239,40 @@ class Run:
     def add_observable(self, name: str, func, *, unit: str = "", every: float = 0.0, at=(), params=None) -> None:
         """Record ``func(ctx, **params)`` (a number or a fixed-shape array) as ``/observables/NAME``
         every ``every`` s of shaking (default output.observable_interval) and at the times ``at``
-        (before :meth:`execute`; see :class:`~taichigran.run.operations.EventContext` for ``ctx``)."""
-        if self.writer is not None:
+        (before :meth:`execute`; see :class:`~taichigran.run.operations.EventContext` for ``ctx``).
+        A resumed run records only the observables it started with: add each of them again, with
+        the same trigger, and its record goes on where the interruption left it."""
+        if getattr(self, "_started", None) is not None:
             raise InputError(f"{name}: observables must be added before the run executes")
+        if self.writer is None:
+            self.user_code.add("observable", name, func, every=every, at=at, params=params, unit=unit)
+            return
+        recorded = self.writer.user_observables_written
+        if name not in recorded:
+            raise InputError(f"{name}: the run being resumed did not record this observable (it records "
+                             f"{', '.join(sorted(recorded)) or 'none of its own'}); a resumed run can add back only those")
+        if any(e.kind == "observable" and e.name == name for e in self.user_code.entries):
+            raise InputError(f"{name}: this observable is recorded already")
         self.user_code.add("observable", name, func, every=every, at=at, params=params, unit=unit)
+        new = [op for op in self.user_code.operations(self.plan, self.cfg, self.writer)
+               if isinstance(op, RecordObservable) and op.name == name]
+        first_callback = next((k for k, op in enumerate(self.operations) if isinstance(op, RunCallback)),
+                              len(self.operations))
+        self.operations[first_callback:first_callback] = new  # observables act before the callbacks
 
     def add_callback(self, name: str, func, *, every: float = 0.0, at=(), params=None) -> None:
         """Call ``func(ctx, **params)`` every ``every`` s of shaking and at the times ``at`` [s]."""
         self.user_code.add("callback", name, func, every=every, at=at, params=params)
         if self.writer is not None:
             self.operations += self.user_code.operations(self.plan, self.cfg, self.writer)[-1:]
+
+    def _log_dropped_observables(self) -> None:
+        """A log line for each observable the resumed run recorded before but not now (one added
+        from Python and not added again)."""
+        active = {op.name for op in self.operations if isinstance(op, RecordObservable)}
+        for name in sorted(set(self.writer.user_observables_written) - active):
+            self.log(f"observable {name} is not recorded after the resume (add it again with Run.add_observable "
+                     f"before execute)")
 
     def _build_operations(self, radius) -> None:
         from .msd import MSDAccumulator
@@ -284,6 +309,7 @@ class Run:
                         self._start()
                     else:
                         self.log(f"resuming at shaking step {self.sim.shaking_steps} (t = {self.sim.shaking_time:.6g} s)")
+                        self._log_dropped_observables()
                     return self._shake(stop_at_step, started)
                 except KeyboardInterrupt:
                     self.progress.stop()

@@ -10,6 +10,7 @@ import pytest
 
 from taichigran.cli import main
 from taichigran.config import load_preset
+from taichigran.errors import InputError
 from taichigran.io.checkpoint import load_checkpoint
 from taichigran.io.h5md import TrajectoryReader
 from taichigran.run.runner import Run
@@ -207,3 +208,34 @@ def test_resume_refuses_a_changed_hook_file_unless_allowed(tmp_path, capsys):
     assert main(["resume", str(out), "--quiet", "--allow-changed-hooks", "--no-analyze"]) == 0
     with TrajectoryReader(out) as tr:
         assert list(tr.observable("top").step) == list(range(0, 3001, 200))
+
+
+def test_a_python_observable_added_again_after_a_resume_goes_on_bitwise(tmp_path):
+    """Run.add_observable on a resumed run: the record goes on where the interruption left it,
+    equal to an uninterrupted run's; one the run did not record is refused, and one not added
+    again is named in the log."""
+    cfg = load_preset(write_preset(tmp_path, ""))
+
+    def mean_height(ctx):
+        s = ctx.state
+        return float(np.mean(s["position"][:, 2] - s["container_offset"]))
+
+    whole = Run.create(cfg, tmp_path / "whole", quiet=True)
+    whole.add_observable("mean_height", mean_height, unit="m", every=4e-4)
+    assert whole.execute().status == "done"
+    for name in ("part", "dropped"):
+        part = Run.create(cfg, tmp_path / name, quiet=True)
+        part.add_observable("mean_height", mean_height, unit="m", every=4e-4)
+        assert part.execute(stop_at_step=1300).status == "interrupted"
+    resumed = Run.resume(tmp_path / "part", quiet=True)
+    with pytest.raises(InputError, match="did not record this observable"):
+        resumed.add_observable("top", mean_height, unit="m")
+    resumed.add_observable("mean_height", mean_height, unit="m", every=4e-4)
+    assert resumed.execute().status == "done"
+    with TrajectoryReader(tmp_path / "whole") as a, TrajectoryReader(tmp_path / "part") as b:
+        wa, wb = a.observable("mean_height"), b.observable("mean_height")
+        assert list(wa.step) == sorted(set(range(0, 3001, 400)) | {3000})  # every 4e-4 s, and the end
+        assert list(wb.step) == list(wa.step) and np.array_equal(wb.value, wa.value)
+    dropped = Run.resume(tmp_path / "dropped", quiet=True)
+    assert dropped.execute().status == "done"
+    assert "observable mean_height is not recorded after the resume" in (tmp_path / "dropped" / "log.txt").read_text()
