@@ -90,7 +90,8 @@ def hooke_history(delta_x, rsq, radsum, v_rel, r_omega, m_eff, law, shear, dt, u
         f_t = (-law.kt) * s - damp_t
         fs_sq = f_t[0] * f_t[0] + f_t[1] * f_t[1] + f_t[2] * f_t[2]
         # Coulomb limit Fn_lim = xmu |kn delta - m_eff gamma_n (v_r . n)|; |F_t| > Fn_lim is
-        # tested on the squares, so that the square root is taken only for sliding contacts
+        # tested on the squares, so that the square root is taken only for sliding contacts (and
+        # for those that slid last time)
         fn = law.xmu * ti.abs(ccel * r)
         capped = fs_sq > fn * fn
         if slid_hint:  # it slid last time, so likely now: the rescaling as selections

@@ -88,7 +88,6 @@ def owned_pair_forces(state: ti.template(), nlist: ti.template(), prm, i, dt, up
             s = vec3(0.0)
             if touching:
                 hint = ti.cast(nlist.slid[nlist.slot(i, k)], ti.i32)
-                slid = 0
                 fc, tor, s, slid = pair_contact(state, prm, mi, vi, omega_ri, j, delta_x, rsq, radsum,
                                                 nlist.shear_history[nlist.slot(i, k)], dt, update_history, hint,
                                                 tangential)

@@ -251,8 +251,6 @@ class Run:
         if name not in recorded:
             raise InputError(f"{name}: the run being resumed did not record this observable (it records "
                              f"{', '.join(sorted(recorded)) or 'none of its own'}); a resumed run can add back only those")
-        if any(e.kind == "observable" and e.name == name for e in self.user_code.entries):
-            raise InputError(f"{name}: this observable is recorded already")
         self.user_code.add("observable", name, func, every=every, at=at, params=params, unit=unit)
         new = [op for op in self.user_code.operations(self.plan, self.cfg, self.writer)
                if isinstance(op, RecordObservable) and op.name == name]
