@@ -4,7 +4,8 @@
 The LAMMPS simulation box is taken as the container: its edge lengths must equal ``box.size``
 (to 1e-9 relative) and positions are shifted so that its lower corner is the container's origin
 (the box's zlo plays the source container offset w(t_src); its velocity w'(t_src) is taken as 0).
-Rows are sorted by atom id (the new run's particle i is the i-th smallest id). Needed from the
+Rows are sorted by atom id (the new run's particle i is the i-th smallest id, id i + 1 in the
+exports; where the file's ids are not 1..N the run's log says they were renumbered). Needed from the
 file: positions and diameters (``radius`` or ``diameter`` column of a dump); velocities and
 angular velocities are kept where the file has them (else zero), orientations where a dump has
 ``quatw quati quatj quatk`` (else the identity). A data file's densities must equal
@@ -78,6 +79,18 @@ def _dump_frame(path, cfg):
     return frames[i], positions[i], radius[i], phis_of(i), i
 
 
+def _renumbering(ids) -> str:
+    """"" where the file's atom ids (sorted, (N,)) are 1..N, as the run's exports number the
+    particles; else the note that they were renumbered, for the run's log."""
+    if ids is None:
+        return " (no id column: particles in the file's row order)"
+    ids = np.asarray(ids, dtype=np.int64)
+    if np.array_equal(ids, np.arange(1, len(ids) + 1)):
+        return ""
+    return (f" (atom ids {int(ids[0])}..{int(ids[-1])} are not 1..{len(ids)}: renumbered 1..{len(ids)} in id "
+            f"order, as the run's outputs number them)")
+
+
 def _dump_positions(path, fr: dict, k: int) -> np.ndarray:
     """Positions (N,3) [m] from x y z, xu yu zu or the scaled xs ys zs."""
     if "position" in fr:
@@ -119,7 +132,7 @@ def load_lammps_source(path, kind: str, cfg) -> tuple[dict, float, float, float,
         velocity = d.get("velocity", np.zeros((n, 3)))
         angular_velocity = d.get("angular_velocity", np.zeros((n, 3)))
         orientation, t_src = None, 0.0
-        where = f"the LAMMPS data file {path}"
+        where = f"the LAMMPS data file {path}" + _renumbering(d["id"])
         if "velocity" not in d:
             where += " (no Velocities section: at rest)"
     else:
@@ -131,7 +144,7 @@ def load_lammps_source(path, kind: str, cfg) -> tuple[dict, float, float, float,
         angular_velocity = fr.get("angular_velocity", np.zeros((n, 3)))
         orientation = fr.get("orientation")
         t_src = float(fr.get("time", 0.0))
-        where = f"frame {i} (step {fr['step']}) of the LAMMPS dump {path}"
+        where = f"frame {i} (step {fr['step']}) of the LAMMPS dump {path}" + _renumbering(fr.get("id"))
     if orientation is None:
         orientation = np.tile([1.0, 0.0, 0.0, 0.0], (n, 1))
     position = np.array(position, dtype=np.float64)

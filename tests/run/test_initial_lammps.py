@@ -167,6 +167,27 @@ def test_ids_are_taken_in_id_order_whatever_the_row_order(tmp_path):
     np.testing.assert_array_equal(ref.angular_velocity, state["angular_velocity"])
 
 
+def test_ids_with_gaps_are_renumbered_in_id_order_and_the_log_says_so(tmp_path):
+    """A bed after LAMMPS' delete_atoms has ids with gaps: particle i is the i-th smallest id
+    (id i + 1 in the exports), and the description the run logs says they were renumbered."""
+    cfg = tiny()
+    state = _bed()
+    lmp_io.write_data(tmp_path / "plain.data", state, cfg, box=[[0.0, L], [0.0, L], [0.0, L]])
+    text, a, b = _lines(tmp_path / "plain.data", "Atoms # sphere", 60)
+    gapped = 7 + 3 * np.arange(60)  # ids 7, 10, ..., 184
+    perm = np.random.default_rng(3).permutation(60)
+    text[a:b] = [" ".join([str(gapped[int(t.split()[0]) - 1])] + t.split()[1:]) for t in (text[a + i] for i in perm)]
+    va = text.index("Velocities") + 2
+    text[va:va + 60] = [" ".join([str(gapped[int(t.split()[0]) - 1])] + t.split()[1:]) for t in text[va:va + 60]]
+    (tmp_path / "gapped.data").write_text("\n".join(text) + "\n")
+    got = load_initial_state(tiny(**{"initial.from": str(tmp_path / "gapped.data")}))
+    ref = load_initial_state(tiny(**{"initial.from": str(tmp_path / "plain.data")}))
+    for key in ("position", "velocity", "angular_velocity", "radius"):
+        np.testing.assert_array_equal(getattr(got, key), getattr(ref, key))
+    assert "atom ids 7..184 are not 1..60: renumbered 1..60 in id order" in got.description
+    assert "renumbered" not in ref.description
+
+
 def test_a_wrong_box_or_missing_diameters_exit_2_in_one_line(tmp_path):
     cfg = tiny()
     state = _bed()
