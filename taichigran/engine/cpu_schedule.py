@@ -177,16 +177,19 @@ class WorkerSchedule:
             self.bound_offset[w] = 0
 
     @ti.func
-    def _work(self, i):
-        """Cost estimate of particle i per step: 4 + listed partners + 4 x touching ones."""
-        return ti.cast(4 + self.nlist.count[i] + 4 * self.nlist.touching[i], ti.i64)
+    def _work(self, i, pt: ti.template()):
+        """Cost estimate of particle i per step: 4 + listed partners, + touching ones with pair friction."""
+        w = 4 + self.nlist.count[i]
+        if ti.static(pt):
+            w += self.nlist.touching[i]
+        return ti.cast(w, ti.i64)
 
     @ti.func
-    def _split_by_work(self, n_workers):
+    def _split_by_work(self, n_workers, pt: ti.template()):
         """Slices of about equal work (the bottom of a bed has more contacts than its top)."""
         total = ti.cast(0, ti.i64)
         for i in range(self.n):
-            total += self._work(i)
+            total += self._work(i, pt)
         w = 1
         done = ti.cast(0, ti.i64)
         self.bounds[0] = 0
@@ -194,7 +197,7 @@ class WorkerSchedule:
             while w < n_workers and done * n_workers >= w * total:
                 self.bounds[w] = i
                 w += 1
-            done += self._work(i)
+            done += self._work(i, pt)
         while w <= n_workers:
             self.bounds[w] = self.n
             w += 1
@@ -353,7 +356,7 @@ class WorkerSchedule:
                         self.nlist.find_mirrors(i)
                     if w == 0:
                         self.ops.finish_rebuild(lo)
-                        self._split_by_work(n_workers)
+                        self._split_by_work(n_workers, pt)
                     passed = self._list_deferred(w, n_workers, passed)
                     begin = ti.atomic_or(self.bounds[w], 0)
                     end = ti.atomic_or(self.bounds[w + 1], 0)

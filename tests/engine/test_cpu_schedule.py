@@ -35,9 +35,15 @@ def settled_pile():
     return sim
 
 
+def split_by_work(work) -> int:
+    """The bound of two slices of about equal work: the first particle i with 2 sum(work[:i]) >= total."""
+    before = np.concatenate([[0], np.cumsum(work)[:-1]])
+    return int(np.argmax(2 * before >= work.sum()))
+
+
 def test_workers_start_from_a_split_by_work(settled_pile):
-    # a new worker count splits evenly, then by the work estimate at the next rebuild: the
-    # bottom of a settled pile has more contacts, so the lower slice must hold fewer particles
+    # a new worker count splits evenly, then by the work estimate at the next rebuild: without
+    # pair friction 4 + listed partners (the pair loop runs over all of them without a branch)
     sim = settled_pile
     sim.workers = 1
     sim.step(1)
@@ -45,16 +51,27 @@ def test_workers_start_from_a_split_by_work(settled_pile):
     sim.nlist.request_rebuild()
     sim.step(1)
     bounds = sim._engine.worker_schedule.bounds.to_numpy()[:3]
-    assert bounds[0] == 0 and bounds[2] == sim.n and 0 < bounds[1] < sim.n
-    nl = sim.nlist.to_numpy()
+    assert bounds[0] == 0 and bounds[2] == sim.n
+    work = 4 + sim.nlist.to_numpy()["count"]
+    assert bounds[1] == split_by_work(work) != sim.n // 2
+
+
+def test_with_pair_friction_the_split_also_weighs_the_touching_partners(settled_pile):
+    # with friction the law runs for the touching pairs only: they count once more
+    sim = settled_pile
+    start = sim.get_checkpoint()
+    sim.set_friction(0.1, 0.0)  # pair friction only (the walls' tangential spring needs a shorter dt)
+    sim.workers = 1
+    sim.step(1)
+    sim.workers = 2
+    sim.nlist.request_rebuild()
+    sim.step(1)
+    bounds = sim._engine.worker_schedule.bounds.to_numpy()[:3]
+    count = sim.nlist.to_numpy()["count"]
     touching = sim.nlist.touching.to_numpy()
-    work = 4 + nl["count"] + 4 * touching
-    lower, upper = work[: bounds[1]].sum(), work[bounds[1]:].sum()
-    assert abs(lower - upper) <= 2 * work.max()
-    z = sim.get_state()["position"][:, 2]
-    assert z[: sim.n // 2].mean() < z[sim.n // 2:].mean()  # insertion numbers them bottom to top
-    assert touching[: sim.n // 2].sum() > touching[sim.n // 2:].sum()
-    assert bounds[1] < sim.n // 2
+    assert bounds[1] == split_by_work(4 + count + touching) != split_by_work(4 + count)
+    sim.set_friction(0.0, 0.0)
+    sim.set_checkpoint(start)
 
 
 def test_load_balance_moves_the_bound_toward_the_slower_worker(settled_pile):
