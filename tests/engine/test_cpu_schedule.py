@@ -41,10 +41,8 @@ def split_by_work(work) -> int:
     return int(np.argmax(2 * before >= work.sum()))
 
 
-def test_workers_start_from_a_split_by_work(settled_pile):
-    # a new worker count splits evenly, then by the work estimate at the next rebuild: without
-    # pair friction 4 + listed partners (the pair loop runs over all of them without a branch)
-    sim = settled_pile
+def split_anew(sim) -> np.ndarray:
+    """The two workers' bounds after a new worker count and a rebuild: split by work, no correction."""
     sim.workers = 1
     sim.step(1)
     sim.workers = 2
@@ -52,8 +50,15 @@ def test_workers_start_from_a_split_by_work(settled_pile):
     sim.step(1)
     bounds = sim._engine.worker_schedule.bounds.to_numpy()[:3]
     assert bounds[0] == 0 and bounds[2] == sim.n
-    work = 4 + sim.nlist.to_numpy()["count"]
-    assert bounds[1] == split_by_work(work) != sim.n // 2
+    return bounds
+
+
+def test_workers_start_from_a_split_by_work(settled_pile):
+    # a new worker count splits evenly, then by the work estimate at the next rebuild: without
+    # pair friction 4 + listed partners (the pair loop runs over all of them without a branch)
+    sim = settled_pile
+    bounds = split_anew(sim)
+    assert bounds[1] == split_by_work(4 + sim.nlist.to_numpy()["count"]) != sim.n // 2
 
 
 def test_with_pair_friction_the_split_also_weighs_the_touching_partners(settled_pile):
@@ -61,12 +66,7 @@ def test_with_pair_friction_the_split_also_weighs_the_touching_partners(settled_
     sim = settled_pile
     start = sim.get_checkpoint()
     sim.set_friction(0.1, 0.0)  # pair friction only (the walls' tangential spring needs a shorter dt)
-    sim.workers = 1
-    sim.step(1)
-    sim.workers = 2
-    sim.nlist.request_rebuild()
-    sim.step(1)
-    bounds = sim._engine.worker_schedule.bounds.to_numpy()[:3]
+    bounds = split_anew(sim)
     count = sim.nlist.to_numpy()["count"]
     touching = sim.nlist.touching.to_numpy()
     assert bounds[1] == split_by_work(4 + count + touching) != split_by_work(4 + count)
