@@ -80,8 +80,8 @@ def _dump_frame(path, cfg):
 
 
 def _renumbering(ids) -> str:
-    """"" where the file's atom ids (sorted, (N,)) are 1..N, as the run's exports number the
-    particles; else the note that they were renumbered, for the run's log."""
+    """For the run's log: nothing where the file's atom ids (sorted, (N,)) are 1..N, as the run's
+    exports number the particles; else the note that they were renumbered."""
     if ids is None:
         return " (no id column: particles in the file's row order)"
     ids = np.asarray(ids, dtype=np.int64)

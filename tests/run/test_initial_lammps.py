@@ -186,6 +186,21 @@ def test_ids_with_gaps_are_renumbered_in_id_order_and_the_log_says_so(tmp_path):
         np.testing.assert_array_equal(getattr(got, key), getattr(ref, key))
     assert "atom ids 7..184 are not 1..60: renumbered 1..60 in id order" in got.description
     assert "renumbered" not in ref.description
+    # the same for a dump frame, and a dump without ids keeps its row order
+    box = np.array([[0.0, L], [0.0, L], [0.0, L]])
+    frame = {"step": 0, "box": box, "id": gapped[perm], "position": state["position"][perm],
+             "radius": state["radius"][perm]}
+    write_dump(tmp_path / "gapped.dump", [frame])
+    dumped = load_initial_state(tiny(**{"initial.from": str(tmp_path / "gapped.dump")}))
+    np.testing.assert_array_equal(dumped.position, ref.position)
+    assert "atom ids 7..184 are not 1..60: renumbered 1..60 in id order" in dumped.description
+    rows = "\n".join(" ".join(repr(float(v)) for v in (*x, r)) for x, r in zip(state["position"][perm],
+                                                                             state["radius"][perm]))
+    (tmp_path / "noid.dump").write_text("ITEM: TIMESTEP\n0\nITEM: NUMBER OF ATOMS\n60\nITEM: BOX BOUNDS ff ff ff\n"
+                                        + f"0 {L}\n" * 3 + "ITEM: ATOMS x y z radius\n" + rows + "\n")
+    noid = load_initial_state(tiny(**{"initial.from": str(tmp_path / "noid.dump")}))
+    np.testing.assert_array_equal(noid.position, state["position"][perm])
+    assert "no id column: particles in the file's row order" in noid.description
 
 
 def test_a_wrong_box_or_missing_diameters_exit_2_in_one_line(tmp_path):
