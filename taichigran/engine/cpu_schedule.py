@@ -91,15 +91,21 @@ class WorkerSchedule:
         self.stolen_chunks = ti.field(ti.i32, shape=(2, MAX_WORKERS, CLAIM_STRIDE))
         self.rebuild_due = ti.field(ti.i32, shape=2)
         self.balance = ti.field(ti.i64, shape=(MAX_WORKERS, BALANCE_STRIDE))
+        self._launched = set()  # the friction modes (pt, wt) whose kernel has run
 
     def reset(self) -> None:
         """Forget the split (a pooled engine taken over by a new Simulation)."""
         self.split_for[None] = 0
 
+    def compiled(self, pt: bool, wt: bool) -> bool:
+        """Whether the kernel of this friction mode has run (its next launch does not compile it)."""
+        return (bool(pt), bool(wt)) in self._launched
+
     def run(self, n_steps: int, n_workers: int, pt: bool, wt: bool) -> bool:
         """n_steps steps and the final half kick on n_workers threads (pt, wt: pair and wall
         friction on). False, with nothing done, when the workers could not all run at once."""
         self.run_workers(n_steps, n_workers, pt, wt)
+        self._launched.add((bool(pt), bool(wt)))
         return self.verdict[None] == TOGETHER
 
     @ti.kernel

@@ -35,6 +35,7 @@ User code enters the step in four ways:
 
 import math
 import os
+import time
 import warnings
 
 import numpy as np
@@ -55,6 +56,7 @@ from .gravity import ConstantGravity, FunctionGravity, GravitySchedule, Piecewis
 from .motions import BUILT_IN, kind_parameters, load_motion
 from .ordering import ParticleOrder, ReorderPolicy, engine_order
 from .runtime import NO_ENGINE_BACKENDS, init_taichi
+from .worker_count import WorkerCount
 
 
 class Simulation:
@@ -74,9 +76,12 @@ class Simulation:
     :class:`~taichigran.engine.state.ParticleState` fields, for force hooks, in the engine's row
     order: see ``particle_ids``); ``nlist`` (the
     :class:`~taichigran.engine.neighbors.NeighborList`, read-only use); ``motion``; ``gravity``;
-    ``force_hooks`` (the slow path); ``extra_force_names``; ``workers`` (CPU threads of the
-    one-launch schedule, 0: per-step kernels;
-    may be changed between steps); ``step_count``, ``shaking_steps`` (steps since creation, on
+    ``force_hooks`` (the slow path); ``extra_force_names``; ``workers`` (the most CPU threads of
+    the one-launch schedule, 0: per-step kernels; may be changed between steps);
+    ``worker_count`` (a :class:`~taichigran.engine.worker_count.WorkerCount`: how many of them
+    each launch gets, fewer while other processes want the cores; its ``changes`` and ``log``
+    say when and why); ``active_workers`` (those of the latest launch); ``step_count``,
+    ``shaking_steps`` (steps since creation, on
     the shaking clock); ``shaking`` (the clock runs); ``device`` (the Taichi settings);
     ``reordering`` (True: keep the rows in spatial order, :mod:`~taichigran.engine.ordering`,
     when ``reorder_policy`` applies; False: leave them in the order they are, e.g. as a state
@@ -113,6 +118,8 @@ class Simulation:
             raise InputError(f"run.arch = {cfg.run.arch!r} gave Taichi's {backend} backend, which cannot compile the "
                              f"engine's f64 arithmetic; use cpu or cuda")
         self.workers = 0
+        self.worker_count = WorkerCount()
+        self.active_workers = 0
         if self.device["backend"] in ("x64", "arm64"):
             # spinning workers need a core each: never more than the cores this process may use
             cores = len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else os.cpu_count()
@@ -315,11 +322,22 @@ class Simulation:
             self._forces_valid = True
         if self.workers and not self.force_hooks:
             self.workers = min(int(self.workers), MAX_WORKERS)
-            if not e.worker_schedule.run(n, self.workers, pt, wt):
-                warnings.warn(f"taichigran: {self.workers} CPU workers could not run at once; "
-                              "continuing with one", RuntimeWarning, stacklevel=2)
-                self.workers = 1
-                e.worker_schedule.run(n, 1, pt, wt)
+            done = 0
+            while done < n:  # launches of the worker_count's size and count: any split gives the same bits
+                workers = self.worker_count.workers(self.workers)
+                k = self.worker_count.launch_steps(n - done, workers)
+                compiled = e.worker_schedule.compiled(pt, wt)
+                t0 = time.perf_counter()
+                if not e.worker_schedule.run(k, workers, pt, wt):
+                    warnings.warn(f"taichigran: {workers} CPU workers could not run at once; "
+                                  "continuing with one", RuntimeWarning, stacklevel=2)
+                    self.workers = workers = 1
+                    e.worker_schedule.run(k, 1, pt, wt)
+                    compiled = False
+                self.active_workers = workers
+                done += k
+                self.worker_count.launched(workers, k, time.perf_counter() - t0, self.step_count + done,
+                                           measured=compiled)
         else:
             e.per_step_schedule.run(n, pt, wt, self.force_hooks, self)
         self.step_count += n

@@ -298,6 +298,7 @@ class Run:
         Raises SimulationError on a blow-up."""
         started = time.monotonic()
         self._started = started
+        self.sim.worker_count.log = self.log  # the engine's changes of its CPU worker count, and why
         try:
             with self._signal_handlers():
                 if not self._fresh and getattr(self, "_complete", False):

@@ -31,6 +31,7 @@ def settled_pile():
                                     "run.dt": 1e-6})
     sim.set_state(velocity=np.zeros((sim.n, 3)), angular_velocity=np.zeros((sim.n, 3)))
     sim.workers = 2
+    sim.worker_count.adapting = False  # two workers in one launch per call, whatever the machine's load
     sim.settle()
     return sim
 

@@ -1,7 +1,11 @@
 """Bitwise reproducibility and the contact history across neighbour-list rebuilds."""
 
+import itertools
+
 import numpy as np
 import pytest
+
+from taichigran.engine.worker_count import WorkerCount
 
 from support.engine_cases import frictional_pile, trajectory
 
@@ -19,6 +23,47 @@ def test_same_seed_same_trajectory_whatever_the_step_split_and_schedule():
         assert sim.workers == workers
         assert np.array_equal(a[-1], c[-1]), workers
         assert sim.nlist.rebuilds > 1
+
+
+class ScriptedWorkers(WorkerCount):
+    """Launches of the (steps, workers) of ``script``, in turn and again: forced switches of the
+    worker count in the middle of a step(n) call, wherever the script puts them."""
+
+    def __init__(self, script):
+        super().__init__()
+        self._script = itertools.cycle(script)
+        self._next = next(self._script)
+        self.launches = []
+
+    def workers(self, most):
+        return min(most, self._next[1])
+
+    def launch_steps(self, remaining, workers):
+        return min(remaining, self._next[0])
+
+    def launched(self, workers, steps, seconds, step, measured=True):
+        self.launches.append((steps, workers))
+        self._next = next(self._script)
+
+
+def test_switches_of_the_worker_count_mid_run_keep_the_trajectory_bitwise():
+    """The adaptive worker count (engine/worker_count.py) changes the workers and the length of
+    the launches between any two steps: at odd and even steps, right after a rebuild or a
+    load-balance adjustment, for one step or many. Every such run is bitwise the unswitched one."""
+    ref_sim = frictional_pile()
+    ref_sim.workers = 2
+    ref_sim.worker_count.adapting = False  # 6,000 steps in one launch on two workers
+    ref = trajectory(ref_sim, [6000])[-1]
+    assert ref_sim.nlist.rebuilds > 5
+    for script in ([(7, 2), (1, 1), (300, 2), (16, 1), (1000, 2), (33, 1)],
+                   [(1, 1), (1, 2), (2, 1), (997, 2)],
+                   [(17, 2), (15, 2), (600, 1)]):
+        sim = frictional_pile()
+        sim.workers = 2
+        sim.worker_count = ScriptedWorkers(script)
+        assert np.array_equal(trajectory(sim, [6000])[-1], ref), script
+        assert sim.workers == 2 and {w for _, w in sim.worker_count.launches} == {1, 2}
+        assert len(sim.worker_count.launches) > len(script)
 
 
 def test_history_survives_forced_rebuilds():
