@@ -42,6 +42,10 @@ def add_arguments(p) -> None:
                         "shaken once, frictionless, at --shake-dt, and cached")
     p.add_argument("--shake-dt", type=float, default=bench.SHAKE_DT, metavar="DT",
                    help=f"time step [s] of --shaken's shaking (default {bench.SHAKE_DT:g})")
+    p.add_argument("--contention", action="store_true",
+                   help="instead: steps/s alone, two at once and beside a busy process, for taichigran (default "
+                        "threads and run.threads = 1) and, with --vs-lammps, LAMMPS, side by side "
+                        "(taichigran.benchmark.contention)")
     p.add_argument("--json", default="", help="also write the results to this JSON file")
 
 
@@ -87,6 +91,8 @@ def run(args) -> int:
         packing = bench.packing_from_file(args.source)
     else:
         packing = bench.packing_for(args.n, min(args.n, bench.PAPER_N), args.arch, args.threads, log, progress)
+    if args.contention:
+        return _contention(args, bench.ordered(packing, args.order), xmus, threads, console)
     rows = bench.run_cases(packing, xmus, args.steps, args.warmup, args.rounds, args.arch, args.threads,
                            lammps_threads=threads, lammps_skin=args.lammps_skin if args.vs_lammps else None,
                            hook=args.hook, order=args.order, shaken=args.shaken, shake_dt=args.shake_dt,
@@ -156,4 +162,32 @@ def run(args) -> int:
     if args.json:
         with open(args.json, "w") as fh:
             json.dump(bench.to_json(rows, scale_rows, threads), fh, indent=1)
+    return ExitCode.OK
+
+
+
+def _contention(args, packing, xmus, threads, console) -> int:
+    """``--contention``: the cases of :mod:`taichigran.benchmark.contention` for each friction coefficient."""
+    from ..benchmark import contention
+    from ..run.progress import progress_bar
+
+    if args.arch != "cpu":
+        raise InputError(f"--contention measures the CPU schedule: use --arch cpu, got {args.arch!r}")
+    skin = args.lammps_skin if args.vs_lammps else None
+    results = []
+    for xmu in xmus:
+        total = len(contention.cases(args.vs_lammps, threads)) * args.rounds
+        with progress_bar(f"xmu = {xmu:g}: {total} cases (each: start, compile, warm up, timed steps)", total) as bar:
+            result = contention.measure(packing, xmu, args.steps, args.warmup, args.rounds, lammps_threads=threads,
+                                        lammps_skin=skin, reordering=args.order != "as-is", progress=bar.advance)
+        results.append(result)
+        title = (f"taichigran bench --contention: {platform.node()} · {os.cpu_count()} cores · N = {result['n']} · "
+                 f"xmu = {xmu:g} · {args.steps} steps after {args.warmup}, {args.rounds} rounds")
+        console.print(contention.table(result, title))
+        for line in contention.verdicts(result):
+            console.print(line)
+    if args.json:
+        with open(args.json, "w") as fh:
+            json.dump({"contention": results, "machine": {"node": platform.node(), "cores": os.cpu_count(),
+                                                          "processor": platform.processor()}}, fh, indent=1)
     return ExitCode.OK

@@ -142,6 +142,28 @@ def test_a_shaken_checkpoint_continues_at_the_bench_time_step_with_the_same_stat
     sim.close()
 
 
+def test_bench_contention_runs_every_case_with_its_runs_side_by_side(tmp_path):
+    """``--contention``: each case's runs are processes of their own, started together; the first
+    to finish stops the others after their current call, so each took at most the steps asked and
+    at least one call's; every taichigran and (where it loads) LAMMPS case is in the table."""
+    extra = ("--vs-lammps",) if lmp_io.lammps_available() else ()
+    result, stdout = run_bench(tmp_path, "--contention", "--xmu", "0", "--rounds", "1", *extra)
+    (c,) = result["contention"]
+    assert c["n"] == N and c["xmu"] == 0.0 and c["steps"] == STEPS and c["rounds"] == 1
+    rows = c["rows"]
+    assert len(rows) == (9 if extra else 6)
+    for r in rows:
+        assert len(r["rates"]) == r["copies"] == (2 if r["situation"] == "two at once" else 1)
+        assert all(v > 0 for v in r["rates"]) and r["together"] == pytest.approx(sum(r["rates"]))
+        assert r["round_together"] and r["workers"][0]
+    default = [r for r in rows if r["engine"] == "taichigran" and r["threads"] == 0]
+    assert {tuple(r["workers"][0]) for r in default} <= {(1,), (2,), (1, 1), (1, 2), (2, 1), (2, 2)}
+    assert all(w == [1] * len(w) for r in rows if r["threads"] == 1 for w in r["workers"])
+    text = " ".join(stdout.split())
+    assert "two default runs at once: together" in text and "beside a busy process" in text
+    assert ("taichigran (default threads) over LAMMPS" in text) == bool(extra)
+
+
 @pytest.mark.parametrize("option, value, message", [("--xmu", "zero", "--xmu"), ("--rounds", "0", "--rounds"),
                                                     ("--lammps-skin", "0", "--lammps-skin"),
                                                     ("--scaling", "1", "--n >= 2"),

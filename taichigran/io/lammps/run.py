@@ -1,5 +1,6 @@
 """LAMMPS run in this process through its Python module (PyPI ``lammps`` + ``mpich``):
-:func:`run_lammps`, :func:`lammps_available`, and the loader that finds the ``mpich`` wheel's
+:func:`run_lammps`, :func:`lammps_session` (set up, for a caller's own ``run`` commands),
+:func:`lammps_available`, and the loader that finds the ``mpich`` wheel's
 libmpi (so that no LD_LIBRARY_PATH is needed)."""
 
 from __future__ import annotations
@@ -101,30 +102,13 @@ def _gather(lmp, name: str, n: int, width: int) -> np.ndarray:
     return out
 
 
-def run_lammps(state: dict, cfg, nsteps: int, *, threads: int = 1, suffix: str | None = None,
-               shaking: bool = True, shaking_time: float | None = None, warmup: int = 0,
-               workdir=None, dump_every: int | None = None) -> dict:
-    """Run ``state`` for ``nsteps`` steps in LAMMPS (in this process) with our model.
-
-    state: as from ``Simulation.get_state()`` (position, velocity, angular_velocity, radius, mass;
-    shaking_time if present sets the wiggle phase unless ``shaking_time`` is given); cfg: the
-    Config; threads/suffix: ``suffix="omp", threads=2`` for the OPENMP styles on 2 threads.
-
-    warmup = 0 (for agreement tests): one LAMMPS ``run nsteps``, whose setup computes the forces
-    without advancing the shear history, exactly as MODEL.md asks; ``seconds`` then includes that
-    setup. warmup > 0 (for timing): ``run warmup`` first, then the timed ``run nsteps pre no post
-    no``; that second run's setup recomputes the forces once more (round-off different from one
-    continuous run), so use it for timing only.
-
-    Returns a dict: position, velocity, angular_velocity, force, torque (N,3) in id order; step
-    (int, steps run in all), seconds (wall clock of the timed run), seconds_per_step,
-    particle_steps_per_second, threads, suffix, version. workdir: where the data file and input
-    script are written (default: a temporary folder, removed afterwards); with ``dump_every``,
-    a dump ``traj.dump`` is written there too.
-    """
+@contextlib.contextmanager
+def lammps_session(state: dict, cfg, *, threads: int = 1, suffix: str | None = None, shaking: bool = True,
+                   shaking_time: float | None = None, workdir=None, dump_every: int | None = None, nsteps: int = 0):
+    """LAMMPS (in this process) with ``state`` and our model set up, ready for ``run`` commands:
+    yields the ``lammps`` object (closed afterwards). The arguments are those of
+    :func:`run_lammps` (``nsteps``: the run length a dump's default interval is taken from)."""
     lammps = _import_lammps()
-    if nsteps < 0 or warmup < 0:
-        raise InputError("nsteps and warmup must be >= 0")
     if shaking_time is None:
         shaking_time = float(state.get("shaking_time", 0.0))
     n = len(np.asarray(state["position"]))
@@ -148,34 +132,62 @@ def run_lammps(state: dict, cfg, nsteps: int, *, threads: int = 1, suffix: str |
             lmp.numpy.extract_atom("radius")[:n] = np.asarray(state["radius"], dtype=float)[ids]
             lmp.numpy.extract_atom("rmass")[:n] = np.asarray(state["mass"], dtype=float)[ids]
             lmp.commands_list(run[:-1])
-            if warmup:
-                lmp.command(f"run {int(warmup)}")
-                t0 = time.perf_counter()
-                lmp.command(f"run {int(nsteps)} pre no post no")
-            else:
-                t0 = time.perf_counter()
-                lmp.command(f"run {int(nsteps)}")
-            seconds = time.perf_counter() - t0
-            natoms = int(lmp.get_natoms())
-            if natoms != n:
-                raise InputError(f"LAMMPS lost atoms: {n - natoms} of {n} left the simulation box")
-            out = {
-                "position": _gather(lmp, "x", n, 3),
-                "velocity": _gather(lmp, "v", n, 3),
-                "angular_velocity": _gather(lmp, "omega", n, 3),
-                "force": _gather(lmp, "f", n, 3),
-                "torque": _gather(lmp, "torque", n, 3),
-                "step": int(warmup + nsteps),
-                "seconds": seconds,
-                "seconds_per_step": seconds / nsteps if nsteps else float("nan"),
-                "particle_steps_per_second": n * nsteps / seconds if nsteps and seconds > 0 else float("nan"),
-                "threads": int(threads),
-                "suffix": suffix,
-                "version": str(lmp.version()),
-            }
+            yield lmp
         finally:
             lmp.close()
-        return out
     finally:
         if tmp is not None:
             tmp.cleanup()
+
+
+def run_lammps(state: dict, cfg, nsteps: int, *, threads: int = 1, suffix: str | None = None,
+               shaking: bool = True, shaking_time: float | None = None, warmup: int = 0,
+               workdir=None, dump_every: int | None = None) -> dict:
+    """Run ``state`` for ``nsteps`` steps in LAMMPS (in this process) with our model.
+
+    state: as from ``Simulation.get_state()`` (position, velocity, angular_velocity, radius, mass;
+    shaking_time if present sets the wiggle phase unless ``shaking_time`` is given); cfg: the
+    Config; threads/suffix: ``suffix="omp", threads=2`` for the OPENMP styles on 2 threads.
+
+    warmup = 0 (for agreement tests): one LAMMPS ``run nsteps``, whose setup computes the forces
+    without advancing the shear history, exactly as MODEL.md asks; ``seconds`` then includes that
+    setup. warmup > 0 (for timing): ``run warmup`` first, then the timed ``run nsteps pre no post
+    no``; that second run's setup recomputes the forces once more (round-off different from one
+    continuous run), so use it for timing only.
+
+    Returns a dict: position, velocity, angular_velocity, force, torque (N,3) in id order; step
+    (int, steps run in all), seconds (wall clock of the timed run), seconds_per_step,
+    particle_steps_per_second, threads, suffix, version. workdir: where the data file and input
+    script are written (default: a temporary folder, removed afterwards); with ``dump_every``,
+    a dump ``traj.dump`` is written there too.
+    """
+    if nsteps < 0 or warmup < 0:
+        raise InputError("nsteps and warmup must be >= 0")
+    n = len(np.asarray(state["position"]))
+    with lammps_session(state, cfg, threads=threads, suffix=suffix, shaking=shaking, shaking_time=shaking_time,
+                        workdir=workdir, dump_every=dump_every, nsteps=nsteps) as lmp:
+        if warmup:
+            lmp.command(f"run {int(warmup)}")
+            t0 = time.perf_counter()
+            lmp.command(f"run {int(nsteps)} pre no post no")
+        else:
+            t0 = time.perf_counter()
+            lmp.command(f"run {int(nsteps)}")
+        seconds = time.perf_counter() - t0
+        natoms = int(lmp.get_natoms())
+        if natoms != n:
+            raise InputError(f"LAMMPS lost atoms: {n - natoms} of {n} left the simulation box")
+        return {
+            "position": _gather(lmp, "x", n, 3),
+            "velocity": _gather(lmp, "v", n, 3),
+            "angular_velocity": _gather(lmp, "omega", n, 3),
+            "force": _gather(lmp, "f", n, 3),
+            "torque": _gather(lmp, "torque", n, 3),
+            "step": int(warmup + nsteps),
+            "seconds": seconds,
+            "seconds_per_step": seconds / nsteps if nsteps else float("nan"),
+            "particle_steps_per_second": n * nsteps / seconds if nsteps and seconds > 0 else float("nan"),
+            "threads": int(threads),
+            "suffix": suffix,
+            "version": str(lmp.version()),
+        }

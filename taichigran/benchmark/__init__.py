@@ -1,0 +1,1 @@
+"""The benchmarks behind ``taichigran bench``: the contention of runs that share the cores (:mod:`.contention`)."""
