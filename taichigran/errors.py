@@ -32,3 +32,10 @@ class DamagedFileError(InputError):
 
 class SimulationError(RuntimeError):
     """The simulation left its valid domain (NaN, a particle outside the container, overflow)."""
+
+
+class WriteError(OSError):
+    """An output file could not be written (a full disk, a quota, an I/O error). Made as
+    ``WriteError(errno, strerror, filename)``: ``filename`` names the file, ``strerror`` the
+    cause. Whatever was written before is kept (the writers write through temporary files or
+    flush in an order that leaves their files valid)."""

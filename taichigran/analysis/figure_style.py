@@ -13,6 +13,8 @@ import os
 
 import numpy as np
 
+from ..io.files import written
+
 # colour families per ensemble, in the paper's order (A = 3e-5 blue, 2e-5 green, 1e-5 orange)
 FAMILIES = ("Blues", "Greens", "Oranges", "Purples", "Reds", "Greys")
 FAMILY_COLORS = ("tab:blue", "tab:green", "tab:orange", "tab:purple", "tab:red", "0.3")
@@ -59,7 +61,7 @@ def new_figure(width=SINGLE, height=2.6, **kwargs):
 
 
 def save(fig, stem: str) -> list:
-    """Write STEM.png and STEM.pdf; returns the two paths."""
+    """Write STEM.png and STEM.pdf (each whole or not at all); returns the two paths."""
     import logging
 
     os.makedirs(os.path.dirname(os.path.abspath(stem)), exist_ok=True)
@@ -71,7 +73,9 @@ def save(fig, stem: str) -> list:
     try:
         for ext in ("png", "pdf"):
             path = f"{stem}.{ext}"
-            fig.savefig(path, dpi=300 if ext == "png" else None, metadata={"Software": "taichigran"} if ext == "png" else None)
+            with written(path) as tmp:  # a full disk: a WriteError naming the file, no partial figure
+                fig.savefig(tmp, format=ext, dpi=300 if ext == "png" else None,
+                            metadata={"Software": "taichigran"} if ext == "png" else None)
             paths.append(path)
     finally:
         font_log.setLevel(level)

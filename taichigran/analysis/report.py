@@ -41,6 +41,7 @@ import os
 import numpy as np
 
 from ..errors import InputError
+from ..io.files import written
 from .dump import DumpRun
 from .dws import DWS
 from .ensemble import EnsembleAverage
@@ -136,16 +137,21 @@ def analyze(run_dirs, out_dir=None, figures="all", msd_lag: float = 0.1, fit_win
         },
         "notes": notes,
     }
-    with open(os.path.join(out_dir, "summary.json"), "w") as fh:
-        json.dump(_jsonable(summary), fh, indent=2)
+    _write_json(os.path.join(out_dir, "summary.json"), summary)
     if len(results) > 1:  # a summary.json per ensemble too: ensembles/NN_LABEL/summary.json
         for i, r in enumerate(results):
             folder = os.path.join(out_dir, "ensembles", f"{i:02d}_{_slug(r.summary['label'])}")
             os.makedirs(folder, exist_ok=True)
             one = {**summary, "runs": r.summary["runs"], "n_runs": r.summary["n_runs"], "groups": [r.summary]}
-            with open(os.path.join(folder, "summary.json"), "w") as fh:
-                json.dump(_jsonable(one), fh, indent=2)
+            _write_json(os.path.join(folder, "summary.json"), one)
     return _jsonable(summary)
+
+
+def _write_json(path: str, data: dict) -> None:
+    """``path`` whole or not at all (a full disk: a WriteError naming it, the old file kept)."""
+    with written(path) as tmp:
+        with open(tmp, "w") as fh:
+            json.dump(_jsonable(data), fh, indent=2)
 
 
 def _experiment_ratios(curve, result) -> dict | None:

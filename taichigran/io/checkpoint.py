@@ -17,8 +17,8 @@
   a flipped byte) fails to load instead of loading different values.
 
 :func:`save_checkpoint` writes ``PATH.tmp``, fsyncs it and renames it over ``PATH``
-(``os.replace``): a crash at any moment leaves either the previous or the new checkpoint, never a
-partial one. :func:`load_checkpoint` raises :class:`~taichigran.errors.InputError` with one line for
+(``os.replace``): a crash at any moment, or a full disk, leaves either the previous or the new
+checkpoint, never a partial one. :func:`load_checkpoint` raises :class:`~taichigran.errors.InputError` with one line for
 a missing file, :class:`~taichigran.errors.DamagedFileError` for a truncated or damaged one (a file
 without ``content_sha256``, from before it was added, loads unchecked).
 """
@@ -26,13 +26,14 @@ without ``content_sha256``, from before it was added, loads unchecked).
 from __future__ import annotations
 
 import hashlib
+import io
 import os
 from dataclasses import dataclass, field
 
 import numpy as np
 
 from ..errors import DamagedFileError, InputError
-from .files import remove_if_present, replace_durably
+from .files import remove_if_present, replace_durably, write_failure
 
 FORMAT_VERSION = 1
 #: HDF5 1.10 file format: checksummed superblock, object headers and indexes
@@ -192,27 +193,38 @@ def content_digest(ck: Checkpoint) -> str:
 
 # ---- public API ------------------------------------------------------------------------------------
 def save_checkpoint(path, ck: Checkpoint) -> None:
-    """Write ``ck`` to ``path`` atomically (temporary file in the same folder, fsync, os.replace)."""
+    """Write ``ck`` to ``path`` atomically (temporary file in the same folder, fsync, os.replace).
+
+    The HDF5 file is built in memory and written out by Python: a write that fails (a full disk)
+    raises a :class:`~taichigran.errors.WriteError` naming ``path``, removes the temporary file
+    and leaves the previous checkpoint as it was (HDF5 writing to a full disk itself would keep
+    what it could not flush and fail again, fatally, when the process exits)."""
     import h5py
 
     path = os.fspath(path)
     tmp = path + ".tmp"
+    image = io.BytesIO()
+    with h5py.File(image, "w", libver=_LIBVER) as f:
+        f.attrs["format_version"] = FORMAT_VERSION
+        f.attrs["content_sha256"] = np.bytes_(content_digest(ck))  # fixed length: in the checksummed header
+        f.attrs["config_toml"] = np.bytes_(ck.config_toml.encode("utf-8"))  # fixed length, see _write_value
+        for name, tree in (("engine", ck.engine), ("state", ck.state), ("run", ck.run), ("writers", ck.writers)):
+            _write_value(f, name, dict(tree))
+        if ck.msd is not None:
+            g = f.create_group("msd")
+            _tag(g, "dict")
+            for k, v in _nest(ck.msd).items():
+                _write_value(g, k, v)
     try:
-        with h5py.File(tmp, "w", libver=_LIBVER) as f:
-            f.attrs["format_version"] = FORMAT_VERSION
-            f.attrs["content_sha256"] = np.bytes_(content_digest(ck))  # fixed length: in the checksummed header
-            f.attrs["config_toml"] = np.bytes_(ck.config_toml.encode("utf-8"))  # fixed length, see _write_value
-            for name, tree in (("engine", ck.engine), ("state", ck.state), ("run", ck.run), ("writers", ck.writers)):
-                _write_value(f, name, dict(tree))
-            if ck.msd is not None:
-                g = f.create_group("msd")
-                _tag(g, "dict")
-                for k, v in _nest(ck.msd).items():
-                    _write_value(g, k, v)
+        with open(tmp, "wb") as fh:
+            fh.write(image.getbuffer())
         replace_durably(tmp, path)
-    except BaseException:
+    except BaseException as exc:
         remove_if_present(tmp)
-        raise
+        failure = write_failure(exc, path)
+        if failure is None:
+            raise
+        raise failure from None
 
 
 def load_checkpoint(path) -> Checkpoint:

@@ -39,7 +39,8 @@ def format_seconds(s) -> str:
 
 
 class RunLog:
-    """Append timestamped lines to ``log.txt`` (flushed at once) and optionally echo them."""
+    """Append timestamped lines to ``log.txt`` (flushed at once) and optionally echo them. A
+    line the disk has no room for is dropped (it is still echoed): the log never stops a run."""
 
     def __init__(self, path, echo=None):
         self.path = path
@@ -48,14 +49,20 @@ class RunLog:
 
     def __call__(self, message: str) -> None:
         stamp = time.strftime("%Y-%m-%d %H:%M:%S")
-        self._fh.write(f"[{stamp}] {message}\n")
-        self._fh.flush()
+        try:
+            self._fh.write(f"[{stamp}] {message}\n")
+            self._fh.flush()
+        except OSError:
+            pass
         if self._echo is not None:
             self._echo(message)
 
     def close(self):
         if not self._fh.closed:
-            self._fh.close()
+            try:
+                self._fh.close()
+            except OSError:  # the buffered end of a line the disk has no room for
+                pass
 
 
 def progress_console(quiet: bool = False, console=None, force: bool = False):

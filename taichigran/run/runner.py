@@ -47,7 +47,7 @@ import numpy as np
 from .. import __version__
 from ..analysis.packing import UNDEFINED_REASONS
 from ..config import Config, config_from_toml
-from ..errors import ExitCode, InputError, SimulationError
+from ..errors import ExitCode, InputError, SimulationError, WriteError
 from .directory import RunDirectoryLock, check_output_dir, load_run_config, prepare_output_dir, record_code
 from .plan import Plan, record_throughput
 from .operations import HookError, RecordObservable, RunCallback
@@ -317,6 +317,9 @@ class Run:
                             if self._last_checkpoint_step is not None else "no checkpoint was written yet")
                     self.log(f"interrupted during {where}: {kept}")
                     return RunResult("interrupted", self.directory, int(self.sim.shaking_steps), f"interrupted; {kept}")
+                except WriteError as exc:  # a full disk: the data written so far and the last checkpoint stay
+                    self.progress.stop()
+                    raise SimulationError(self._write_failed(exc)) from None
                 except SimulationError as exc:
                     self.progress.stop()
                     kept = (f"the last good checkpoint (shaking step {self._last_checkpoint_step}) is kept"
@@ -339,6 +342,25 @@ class Run:
                 close()  # hand the engine's fields and compiled kernels back for reuse
             if self.lock is not None:
                 self.lock.release()
+
+    def _write_failed(self, exc: WriteError) -> str:
+        """The one line of a run stopped by a file it could not write (also written to log.txt
+        when there is room), for the SimulationError the CLI turns into exit 3."""
+        if self.writer is not None:
+            try:
+                self.writer.close()  # the trajectory is closed valid and its space reserve given back
+            except WriteError:
+                pass  # it was the checkpoint that failed, and now the trajectory too: it is closed all the same
+        where = f"at shaking t = {self.sim.shaking_time:.6g} s" if self.writer is not None else "before shaking"
+        if self._last_checkpoint_step is not None:
+            k = self._last_checkpoint_step
+            kept = (f"the last good checkpoint (shaking step {k}, t = {k * self.plan.dt:.6g} s) is kept; once there is "
+                    f"room again, continue with: taichigran resume {self.directory}")
+        else:
+            kept = "no checkpoint was written: once there is room again, start the run again with --overwrite"
+        msg = f"{where}: cannot write {exc.filename} ({exc.strerror}); {kept}"
+        self.log(f"stopped {msg}")
+        return msg
 
     def _start(self) -> None:
         """Phases insert + settle (or initial.from), start of shaking, the events at step 0."""

@@ -29,6 +29,7 @@ except ModuleNotFoundError:  # Python 3.10
     import tomli as tomllib
 
 from ..errors import ExitCode, InputError
+from ..io.files import written
 
 RECORD = "sweep.json"
 SWEEP_COPY = "sweep.toml"
@@ -104,10 +105,9 @@ def write_status(directory, replace: bool = False, **fields) -> dict:
 
 
 def _write_text(path: str, text: str) -> None:
-    tmp = f"{path}.{os.getpid()}.tmp"
-    with open(tmp, "w", encoding="utf-8") as fh:
-        fh.write(text)
-    os.replace(tmp, path)
+    with written(path) as tmp:  # a full disk leaves the previous file, and no temporary one
+        with open(tmp, "w", encoding="utf-8") as fh:
+            fh.write(text)
 
 
 class MemberLock:

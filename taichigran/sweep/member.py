@@ -58,8 +58,11 @@ class StatusProgress:
             return
         self._last = now
         fields = {k: v for k, v in fields.items() if v is not None}
-        layout.write_status(self.directory, state="running", pid=os.getpid(), phase=self._phase, total=self._total,
-                            duration=self.duration, **fields)
+        try:
+            layout.write_status(self.directory, state="running", pid=os.getpid(), phase=self._phase, total=self._total,
+                                duration=self.duration, **fields)
+        except OSError:
+            pass  # a full disk: the progress report waits, the run's own writes say what stops it
 
 
 def run_member(directory: str) -> int:
@@ -101,7 +104,10 @@ def run_member(directory: str) -> int:
 
 def _failed(directory: str, code: int, message: str) -> int:
     print(f"taichigran: {message}", file=sys.stderr)
-    layout.write_status(directory, state="failed", exit_code=code, message=message)
+    try:
+        layout.write_status(directory, state="failed", exit_code=code, message=message)
+    except OSError:
+        pass  # a full disk: the sweep reads the exit code and the line above in the member's log
     return code
 
 

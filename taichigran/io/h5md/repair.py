@@ -13,7 +13,7 @@ from __future__ import annotations
 import os
 
 from ...errors import InputError
-from ..files import remove_if_present, replace_durably
+from ..files import remove_if_present, replace_durably, write_failure
 from .layout import LIBVER, h5py_module, short_error
 
 
@@ -48,16 +48,38 @@ def rebuild(path) -> None:
         src = open_readonly(path)
     except OSError as exc:
         raise InputError(f"{path} is not a readable HDF5 file, corrupt or truncated ({short_error(exc)})") from None
+    dst = None
     try:
-        with src, h5py.File(tmp, "w", libver=LIBVER) as dst:
+        with src:
+            dst = h5py.File(tmp, "w", libver=LIBVER)
             for key in src.attrs:
                 dst.attrs.create(key, src.attrs[key], dtype=src.attrs.get_id(key).dtype)
             for name in src:
                 src.copy(src[name], dst, name=name)
+            dst.close()
         replace_durably(tmp, path)
-    except (OSError, RuntimeError, KeyError) as exc:
-        remove_if_present(tmp)
-        raise InputError(f"cannot rebuild {path} ({short_error(exc)}); the file is left as it was") from None
-    except BaseException:
-        remove_if_present(tmp)
+    except BaseException as exc:
+        _abandon(dst, tmp)
+        failure = write_failure(exc, path) if isinstance(exc, (OSError, RuntimeError)) else None
+        if failure is not None:  # a full disk: one line naming the file and the cause
+            raise failure from None
+        if isinstance(exc, (OSError, RuntimeError, KeyError)):
+            raise InputError(f"cannot rebuild {path} ({short_error(exc)}); the file is left as it was") from None
         raise
+
+
+def _abandon(f, tmp: str) -> None:
+    """Drop a half-written copy: its file emptied first, so that HDF5's closing flush finds room
+    on a full disk (a flush that fails again would crash the process when it exits), then closed
+    and removed."""
+    try:
+        os.truncate(tmp, 0)
+    except OSError:
+        pass
+    if f is not None:
+        try:
+            if f.id.valid:
+                f.close()
+        except (OSError, RuntimeError):
+            pass
+    remove_if_present(tmp)
