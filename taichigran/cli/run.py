@@ -72,10 +72,6 @@ def analyze_after_run(directory: str, quiet: bool = False) -> None:
     except InputError as exc:
         print(f"taichigran analyze: error: {one_line(exc)}", file=sys.stderr)
         code = ExitCode.INPUT
-    except OSError as exc:  # an output it cannot write (a full disk)
-        where = f"{exc.filename}: " if exc.filename else ""
-        print(f"taichigran analyze: error: {where}{one_line(exc.strerror or exc)}", file=sys.stderr)
-        code = ExitCode.INPUT
     except Exception as exc:  # a bug in the analysis must not hide that the run itself is complete
         import traceback
 

@@ -250,3 +250,43 @@ def test_run_directory_path_is_accepted(tmp_path, rng):
     _write(tmp_path / "trajectory.h5", rng)
     with TrajectoryReader(tmp_path) as tr:
         assert tr.n_frames == 3
+
+
+def test_a_failed_write_gives_the_reserve_back_and_leaves_the_file_closed_and_valid(tmp_path, rng, monkeypatch):
+    """While open, the writer holds its space reserve beside the file; a flush that fails (HDF5's
+    report of a full disk, as h5py raises it) gives it back, closes the file with the rows
+    written before, and raises a WriteError naming the file, again at every later write."""
+    from taichigran.errors import WriteError
+    from taichigran.io.h5md.writer import RESERVE_SUFFIX, reserve_bytes
+
+    path = tmp_path / "t.h5"
+    reserve = tmp_path / ("t.h5" + RESERVE_SUFFIX)
+    cfg = Config().replace({"particles.count": N, "box.size": [1e-3, 1e-3, 1e-3]})
+    w = TrajectoryWriter(path, radius=np.full(N, 7e-5), mass=np.full(N, 2.3e-9), config=cfg, msd_layout=LAYOUT)
+    assert reserve.stat().st_size == reserve_bytes(N) == 2 * 104 * N + 262144
+    for k in range(3):
+        w.write_frame(10 * k, 1e-6 * k, **_frame(rng, k))
+        w.write_observables(10 * k, 1e-6 * k, _obs(k))
+    real = h5py.File.flush
+
+    def full(f):
+        raise RuntimeError("Unable to synchronously flush file (file write failed: errno = 28, "
+                           "error message = 'No space left on device', offset = 4096)")
+
+    monkeypatch.setattr(h5py.File, "flush", full)
+    with pytest.raises(WriteError) as err:
+        w.write_frame(30, 3e-6, **_frame(rng, 3))
+    monkeypatch.setattr(h5py.File, "flush", real)
+    assert (err.value.filename, err.value.strerror) == (str(path), "No space left on device")
+    assert w.failed is err.value and not reserve.exists()
+    with pytest.raises(WriteError):
+        w.write_observables(30, 3e-6, _obs(3))
+    w.close()  # nothing left to do
+    with TrajectoryReader(path) as tr:  # the frame being written when the disk filled was closed in too
+        assert tr.n_frames == 4 and list(tr.frame_steps) == [0, 10, 20, 30]
+    w = TrajectoryWriter.open_existing(path, frames=3, observables=3)  # what a resume from a checkpoint at 20 does
+    assert reserve.exists()
+    w.close()
+    assert not reserve.exists()
+    with TrajectoryReader(path) as tr:
+        assert tr.n_frames == 3

@@ -203,3 +203,36 @@ def test_blow_up_stops_names_the_particle_and_keeps_the_last_checkpoint(tmp_path
     with TrajectoryReader(tmp_path / "run") as tr:
         assert np.all(np.isfinite(tr.read("position")))
     assert "simulation failed" in (tmp_path / "run" / "log.txt").read_text()
+
+
+def test_the_log_says_when_and_why_the_workers_changed_and_the_trajectory_is_the_same(tmp_path):
+    """A run on a made-up busy machine (two workers 10x slower than one, the load average above
+    the cores) goes on one worker and says so in log.txt; its datasets are bitwise those of a run
+    on two workers throughout."""
+    from taichigran.engine.worker_count import WorkerCount
+
+    class Busy(WorkerCount):
+        def __init__(self):
+            super().__init__(wait_ns=lambda: None, load=lambda: 9.0, cores=2)
+
+        def launched(self, workers, steps, seconds, step, measured=True):
+            super().launched(workers, steps, steps * (1e-4 if workers > 1 else 1e-5), step, measured)
+
+    cfg = tiny(**{"particles.count": 300, "box.size": [1.2e-3, 1.2e-3, 1.2e-3], "settle.ke_threshold": 0.1,
+                  "output.msd_waiting_times": [0.0]})
+    runs = {}
+    for name in ("busy", "fixed"):
+        run = Run.create(cfg, tmp_path / name, quiet=True)
+        assert run.sim.workers == 2
+        if name == "busy":
+            run.sim.worker_count = Busy()
+        else:
+            run.sim.worker_count.adapting = False
+        runs[name] = run
+        assert run.execute().status == "done"
+    changes = runs["busy"].sim.worker_count.changes
+    assert [(c.before, c.after) for c in changes][:1] == [(2, 1)]
+    log = (tmp_path / "busy" / "log.txt").read_text()
+    assert "CPU workers 2 -> 1 at step " in log and "the load average is 9.0 on 2 cores" in log
+    assert "CPU workers" not in (tmp_path / "fixed" / "log.txt").read_text()
+    assert_same_trajectory(tmp_path / "busy" / "trajectory.h5", tmp_path / "fixed" / "trajectory.h5")
