@@ -44,11 +44,12 @@ BOUND_STEP_FRACTION = 256  # a bound moves by this fraction of a slice per adjus
 TOGETHER = 1  # all workers run at once
 NOT_TOGETHER = 2  # they do not (e.g. fewer threads): none of them works
 
-# the columns of WorkerSchedule.balance (one cache line per worker)
-BALANCE_STRIDE = 8
-FIRST_BARRIER_POLLS = 0  # the worker's polls at the first barrier, since the last adjustment
-ROBBED = 1  # the chunks other workers took from its slice, since the last adjustment
-ROBBED_SINCE_SPLIT = 2  # those chunks since the last even split
+#: the load-balance measurements of one worker (WorkerSchedule.balance[w]), padded to a cache line
+#: (64 bytes: the workers update theirs at every step):
+#: first_barrier_polls: its polls at the first barrier since the last adjustment; robbed: the chunks
+#: other workers took from its slice since then; robbed_since_split: those since the last even split
+WorkerBalance = ti.types.struct(first_barrier_polls=ti.i64, robbed=ti.i64, robbed_since_split=ti.i64,
+                                padding=ti.types.vector(5, ti.i64))
 
 
 @ti.data_oriented
@@ -68,8 +69,7 @@ class WorkerSchedule:
     - ``rebuild_due[p]``: a drift of a step of parity p needs a rebuild, read by all at the
       start of the next step (nlist.flags cannot serve: a fast worker's drifts of the next step
       could reach it before a slow worker has read it);
-    - ``balance[w, column]``: the load-balance measurements, columns FIRST_BARRIER_POLLS,
-      ROBBED, ROBBED_SINCE_SPLIT.
+    - ``balance[w]``: the load-balance measurements of worker w (a :data:`WorkerBalance`).
     """
 
     def __init__(self, ops):
@@ -90,7 +90,7 @@ class WorkerSchedule:
         self.chunk_claims = ti.field(ti.i32, shape=(2, MAX_WORKERS, CLAIM_STRIDE))
         self.stolen_chunks = ti.field(ti.i32, shape=(2, MAX_WORKERS, CLAIM_STRIDE))
         self.rebuild_due = ti.field(ti.i32, shape=2)
-        self.balance = ti.field(ti.i64, shape=(MAX_WORKERS, BALANCE_STRIDE))
+        self.balance = WorkerBalance.field(shape=MAX_WORKERS, layout=ti.Layout.AOS)
         self._launched = set()  # the friction modes (pt, wt) whose kernel has run
 
     def reset(self) -> None:
@@ -177,9 +177,9 @@ class WorkerSchedule:
     @ti.func
     def _reset_balance(self, n_workers):
         for w in range(n_workers):
-            self.balance[w, FIRST_BARRIER_POLLS] = 0
-            self.balance[w, ROBBED] = 0
-            self.balance[w, ROBBED_SINCE_SPLIT] = 0
+            self.balance[w].first_barrier_polls = 0
+            self.balance[w].robbed = 0
+            self.balance[w].robbed_since_split = 0
             self.bound_offset[w] = 0
 
     @ti.func
@@ -221,10 +221,10 @@ class WorkerSchedule:
         polled less at the first barrier (it arrived last: its slice took longer); then restart
         the counts."""
         for b in range(1, n_workers):
-            lower = self.balance[b - 1, FIRST_BARRIER_POLLS]
-            upper = self.balance[b, FIRST_BARRIER_POLLS]
-            lower_robbed = self.balance[b - 1, ROBBED]
-            upper_robbed = self.balance[b, ROBBED]
+            lower = self.balance[b - 1].first_barrier_polls
+            upper = self.balance[b].first_barrier_polls
+            lower_robbed = self.balance[b - 1].robbed
+            upper_robbed = self.balance[b].robbed
             step = ti.max(1, (self.bounds[b + 1] - self.bounds[b - 1]) // (2 * BOUND_STEP_FRACTION))
             if upper_robbed < lower_robbed:
                 step = -step
@@ -239,8 +239,8 @@ class WorkerSchedule:
             self.bounds[b] += moved
             self.bound_offset[b] += moved  # kept across the re-splits by work at rebuilds
         for v in range(n_workers):
-            self.balance[v, FIRST_BARRIER_POLLS] = 0
-            self.balance[v, ROBBED] = 0
+            self.balance[v].first_barrier_polls = 0
+            self.balance[v].robbed = 0
 
     @ti.func
     def _list_deferred(self, w, n_workers, passed):
@@ -381,10 +381,10 @@ class WorkerSchedule:
                 for dv in range(1, n_workers):  # then the first sweep of the others' top chunks
                     self._steal_chunks((w + dv) % n_workers, parity, pt)
                 passed, waited = self._barrier_counting(passed, n_workers)
-                self.balance[w, FIRST_BARRIER_POLLS] += waited
+                self.balance[w].first_barrier_polls += waited
                 robbed = self.stolen_chunks[parity, w, 0]
-                self.balance[w, ROBBED] += robbed
-                self.balance[w, ROBBED_SINCE_SPLIT] += robbed
+                self.balance[w].robbed += robbed
+                self.balance[w].robbed_since_split += robbed
                 if w == 0:  # every worker has read them: ready the counters of the next step
                     self.claimed[1 - parity] = 0
                     self.rebuild_due[1 - parity] = 0

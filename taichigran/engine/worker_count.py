@@ -18,8 +18,8 @@ workers is chosen between launches instead, from what the launches measure:
   or one SLOWER than the recent windows at the same count, or, where the run-queue wait cannot be
   read, one taken while the load average exceeds the cores;
 - after a suspect window, the next window *probes* half the workers; if they make BETTER times
-  more steps/s the run continues on them, else it stays (and probes down again only after
-  PROBE_BACKOFF windows, or at once with fresh evidence from the run queue);
+  more steps/s the run continues on them, else it stays (and looks for suspects again only after
+  PROBE_BACKOFF windows, the slower rate taken as its new normal);
 - on fewer workers than allowed, a window at twice the workers is probed after PROBE_UP_AFTER
   seconds (doubling, up to PROBE_UP_MAX, while such probes lose): when the cores are free again
   the run goes back to full speed.

@@ -6,7 +6,6 @@ import numpy as np
 import pytest
 import taichi as ti
 
-from taichigran.engine.cpu_schedule import ROBBED_SINCE_SPLIT
 from support.engine_cases import frictional_pile, trajectory
 
 
@@ -101,7 +100,7 @@ def test_load_balance_moves_the_bound_toward_the_slower_worker(settled_pile):
     assert 1024 // 16 * 3 // 4 <= moved <= 1024 // 16, moved
     # chunks taken from each slice by the other worker: mostly from the large one (the small one
     # can lose a few when its thread is held up)
-    robbed = schedule.balance.to_numpy()[:, ROBBED_SINCE_SPLIT]
+    robbed = schedule.balance.robbed_since_split.to_numpy()
     assert robbed[1] > 1024 and robbed[1] > 20 * robbed[0], robbed[:2]
     deferred = schedule.deferred.to_numpy()
     nl = sim.nlist.to_numpy()
