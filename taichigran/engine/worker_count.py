@@ -10,8 +10,9 @@ as fast as one worker would be. A barrier cannot give the core up from inside a 
 then hands that address to the next process, where it points elsewhere), so the count of
 workers is chosen between launches instead, from what the launches measure:
 
-- a ``step(n)`` is split into launches of about LAUNCH_SECONDS of wall time (any split gives
-  bitwise the same trajectory), and their times are pooled into windows of at least
+- a ``step(n)`` is split into launches of about LAUNCH_SECONDS of wall time on all workers,
+  FEWER_LAUNCH_SECONDS on fewer, WINDOW_SECONDS for a probe (any split gives bitwise the same
+  trajectory; one worker allowed: no split), and their times are pooled into windows of at least
   WINDOW_SECONDS: one rate (steps/s) per window, at the count it ran on;
 - a window *suspect* of contention is one whose workers waited for a core a CONTENDED_SHARE of
   their time (the run-queue wait of this process' threads, Linux ``/proc/self/task/*/schedstat``),
@@ -37,7 +38,8 @@ import time
 from collections import deque
 from dataclasses import dataclass
 
-LAUNCH_SECONDS = 0.25  # [s] the wall time a launch is sized for
+LAUNCH_SECONDS = 0.25  # [s] the wall time a launch on all workers is sized for
+FEWER_LAUNCH_SECONDS = 1.0  # [s] the same on fewer (each launch wakes the thread pool: on a busy machine that waits)
 FIRST_LAUNCH_STEPS = 16  # steps of the first launches, doubled until they take LAUNCH_SECONDS
 WINDOW_SECONDS = 0.3  # [s] launch time pooled into one rate sample
 RECENT_WINDOWS = 5  # windows per count whose median is "the recent past"
@@ -144,15 +146,19 @@ class WorkerCount:
         return self.current
 
     def launch_steps(self, remaining: int, workers: int) -> int:
-        """Steps of the next launch on ``workers`` (of ``remaining``): about LAUNCH_SECONDS at the
-        recent rate of that count (FIRST_LAUNCH_STEPS, doubling, while there is none)."""
-        if not self.adapting:
+        """Steps of the next launch on ``workers`` (of ``remaining``): about LAUNCH_SECONDS on all
+        workers, FEWER_LAUNCH_SECONDS on fewer, WINDOW_SECONDS in a probe, at the recent rate of
+        that count (FIRST_LAUNCH_STEPS, doubling, while there is none); all of them where one
+        worker is all there is."""
+        if not self.adapting or self.most <= 1:
             return remaining
         rate = self._rate(workers) or self._rate(self.current)  # a probed count: at the rate it is probed from
         if rate is None:
             steps, self._first_steps = self._first_steps, 2 * self._first_steps
         else:
-            steps = max(1, int(rate * LAUNCH_SECONDS))
+            seconds = (WINDOW_SECONDS if self._probe is not None else
+                       LAUNCH_SECONDS if workers >= self.most else FEWER_LAUNCH_SECONDS)
+            steps = max(1, int(rate * seconds))
         return max(1, min(remaining, steps))
 
     def launched(self, workers: int, steps: int, seconds: float, step: int, measured: bool = True) -> None:

@@ -70,6 +70,8 @@ def test_contention_drops_to_one_worker_and_full_speed_returns_when_the_cores_ar
     assert lines == [describe(down)] and lines[0].startswith("CPU workers 2 -> 1 at step ")
     assert f"{down.rate_before:,.0f} steps/s" in lines[0] and "1 5,400 (" in lines[0]
     assert "other processes want the cores" in lines[0]
+    # on one worker the launches are longer (each wakes the thread pool, slow on a busy machine)
+    assert p.launch_steps(10**9, 1) == pytest.approx(5400 * wc.FEWER_LAUNCH_SECONDS, rel=0.01)
     counts = m.run(p, 25.0)  # still busy: probes of two workers, ever rarer (2, 4, 8, 16 s apart)
     assert len(p.changes) == 1 and p.workers(2) == 1
     assert 2 <= sum(1 for a, b in zip(counts, counts[1:]) if (a, b) == (1, 2)) <= 4
@@ -119,9 +121,9 @@ def test_not_adapting_runs_every_step_in_one_launch_on_the_most_workers():
     assert p.workers(4) == 4 and p.changes == []
 
 
-def test_one_worker_allowed_is_one_worker():
+def test_one_worker_allowed_is_one_worker_in_one_launch_per_call():
     p = Machine(lambda w, t: 1000.0).policy()
-    assert p.workers(1) == 1
+    assert p.workers(1) == 1 and p.launch_steps(12345, 1) == 12345
     p.adapting = False
     assert p.workers(0) == 1
 
