@@ -19,8 +19,9 @@ workers is chosen between launches instead, from what the launches measure:
   or one SLOWER than the recent windows at the same count, or, where the run-queue wait cannot be
   read, one taken while the load average exceeds the cores;
 - after a suspect window, the next window *probes* half the workers; if they make BETTER times
-  more steps/s the run continues on them, else it stays (and looks for suspects again only after
-  PROBE_BACKOFF windows, the slower rate taken as its new normal);
+  more steps/s the run continues on them, else it stays, takes the slower rate as its new normal
+  and looks for suspects again after 1 window, then 2, 4, ... up to PROBE_BACKOFF_MAX while such
+  probes lose (a window that straddles the start of a contention may ask too early);
 - on fewer workers than allowed, a window at twice the workers is probed after PROBE_UP_AFTER
   seconds (doubling, up to PROBE_UP_MAX, while such probes lose): when the cores are free again
   the run goes back to full speed.
@@ -40,13 +41,13 @@ from dataclasses import dataclass
 
 LAUNCH_SECONDS = 0.25  # [s] the wall time a launch on all workers is sized for
 FEWER_LAUNCH_SECONDS = 1.0  # [s] the same on fewer (each launch wakes the thread pool: on a busy machine that waits)
-FIRST_LAUNCH_STEPS = 16  # steps of the first launches, doubled until they take LAUNCH_SECONDS
+FIRST_LAUNCH_STEPS = 4  # steps of the first launch (it compiles), doubled until a launch is measured
 WINDOW_SECONDS = 0.3  # [s] launch time pooled into one rate sample
 RECENT_WINDOWS = 5  # windows per count whose median is "the recent past"
 SLOWER = 0.7  # a window below this fraction of the recent median at its count is suspect
 CONTENDED_SHARE = 0.1  # the workers waited for a core this fraction of the window's time
 BETTER = 1.1  # a probed count is taken when it makes this many times the steps/s
-PROBE_BACKOFF = 8  # windows before a lost probe down may be repeated on a rate drop alone
+PROBE_BACKOFF_MAX = 64  # windows before a probe down may be repeated, doubling from 1 while such probes lose
 PROBE_UP_AFTER = 2.0  # [s] wall time on fewer workers before the first probe of more
 PROBE_UP_MAX = 64.0  # [s] the longest wait between two probes of more workers
 
@@ -129,10 +130,13 @@ class WorkerCount:
         self._recent: dict[int, deque] = {}  # workers -> the rates of their latest windows
         self._probe: _Probe | None = None
         self._down_backoff = 0  # windows before a probe down may be tried again
+        self._down_wait = 1  # the backoff after the next lost probe down
         self._up_wait = PROBE_UP_AFTER
         self._fewer_since = 0.0
         self._first_steps = FIRST_LAUNCH_STEPS
+        self._last_launch: dict[int, float] = {}  # workers -> steps/s of their latest launch
         self._window = None  # [workers, steps, seconds, run-queue wait at its start]
+        self._wait_mark = None  # the run-queue wait [ns] at the end of the latest launch
 
     # ---- the next launch ----------------------------------------------------------------------
     def workers(self, most: int) -> int:
@@ -147,12 +151,13 @@ class WorkerCount:
 
     def launch_steps(self, remaining: int, workers: int) -> int:
         """Steps of the next launch on ``workers`` (of ``remaining``): about LAUNCH_SECONDS on all
-        workers, FEWER_LAUNCH_SECONDS on fewer, WINDOW_SECONDS in a probe, at the recent rate of
-        that count (FIRST_LAUNCH_STEPS, doubling, while there is none); all of them where one
-        worker is all there is."""
+        workers, FEWER_LAUNCH_SECONDS on fewer, WINDOW_SECONDS in a probe, at the rate of the latest
+        launch on that count (FIRST_LAUNCH_STEPS, doubling, until a launch is measured); all of
+        them where one worker is all there is."""
         if not self.adapting or self.most <= 1:
             return remaining
-        rate = self._rate(workers) or self._rate(self.current)  # a probed count: at the rate it is probed from
+        # its latest launch (a collapse shortens the next one at once), else (a probe) the current count's
+        rate = self._last_launch.get(workers) or self._last_launch.get(self.current)
         if rate is None:
             steps, self._first_steps = self._first_steps, 2 * self._first_steps
         else:
@@ -168,16 +173,18 @@ class WorkerCount:
         if not self.adapting:
             return
         w = self._window
+        before, self._wait_mark = self._wait_mark, self.wait_ns()  # the run-queue wait when it began, and now
         if not measured:
             self._window = None
             return
+        self._last_launch[workers] = steps / max(seconds, 1e-9)
         if w is None or w[0] != workers:
-            w = self._window = [workers, 0, 0.0, self.wait_ns()]
+            w = self._window = [workers, 0, 0.0, before]
         w[1] += steps
         w[2] += seconds
         if w[2] >= WINDOW_SECONDS:
             self._window = None
-            wait = self.wait_ns()
+            wait = self._wait_mark
             share = None if wait is None or w[3] is None else (wait - w[3]) * 1e-9 / (w[2] * workers)
             self._decide(workers, w[1] / w[2], share, step)
 
@@ -227,6 +234,7 @@ class WorkerCount:
         """The end of a probe window, which made ``rate`` steps/s on probe.target workers."""
         if rate > BETTER * probe.base_rate:
             self._change(step, probe, rate)
+            self._down_wait = 1
             self._remember(probe.target, rate, fresh=True)
             self._remember(probe.base, probe.base_rate, fresh=True)  # what it makes now (sizes its probes)
             self._up_wait = PROBE_UP_AFTER
@@ -237,7 +245,7 @@ class WorkerCount:
             self._up_wait = min(2 * self._up_wait, PROBE_UP_MAX)
             self._fewer_since = self.clock()
         else:
-            self._down_backoff = PROBE_BACKOFF
+            self._down_backoff, self._down_wait = self._down_wait, min(2 * self._down_wait, PROBE_BACKOFF_MAX)
             self._remember(probe.base, probe.base_rate, fresh=True)  # its new normal
 
     def _change(self, step: int, probe: _Probe, rate: float) -> None:

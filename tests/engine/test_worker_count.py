@@ -60,8 +60,8 @@ def test_contention_drops_to_one_worker_and_full_speed_returns_when_the_cores_ar
     lines = []
     p.log = lines.append
     m.run(p, 10.0)
-    assert p.changes == [] and p.workers(2) == 2
-    m.run(p, 5.0)
+    assert p.changes == [] and p.current == 2
+    m.run(p, 6.0)  # the launch that began before holds on for 3.4 s (sized at 10,900 steps/s, run at 800)
     assert [(c.before, c.after) for c in p.changes] == [(2, 1)]
     down = p.changes[0]
     # the window at two workers that asked for the probe began before the contention did
@@ -72,7 +72,7 @@ def test_contention_drops_to_one_worker_and_full_speed_returns_when_the_cores_ar
     assert "other processes want the cores" in lines[0]
     # on one worker the launches are longer (each wakes the thread pool, slow on a busy machine)
     assert p.launch_steps(10**9, 1) == pytest.approx(5400 * wc.FEWER_LAUNCH_SECONDS, rel=0.01)
-    counts = m.run(p, 25.0)  # still busy: probes of two workers, ever rarer (2, 4, 8, 16 s apart)
+    counts = m.run(p, 24.0)  # still busy: probes of two workers, ever rarer (2, 4, 8, 16 s apart)
     assert len(p.changes) == 1 and p.workers(2) == 1
     assert 2 <= sum(1 for a, b in zip(counts, counts[1:]) if (a, b) == (1, 2)) <= 4
     m.run(p, 20.0)  # free again: back to two workers within the latest wait between probes
