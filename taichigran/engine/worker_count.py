@@ -23,7 +23,8 @@ workers is chosen between launches instead, from what the launches measure:
   and looks for suspects again after 1 window, then 2, 4, ... up to PROBE_BACKOFF_MAX while such
   probes lose (a window that straddles the start of a contention may ask too early);
 - on fewer workers than allowed, a window at twice the workers is probed after PROBE_UP_AFTER
-  seconds (doubling, up to PROBE_UP_MAX, while such probes lose): when the cores are free again
+  seconds (doubling, up to PROBE_UP_MAX, while such probes lose), unless the machine's runnable
+  tasks (Linux ``/proc/stat``) leave too few cores free for them: when the cores are free again
   the run goes back to full speed.
 
 Every change is kept in ``changes`` (step, from, to, the rates, the reason) and said through
@@ -67,6 +68,19 @@ def run_queue_wait_ns() -> int | None:
         except (OSError, IndexError, ValueError):
             continue  # a thread that ended meanwhile
     return total
+
+
+def runnable_tasks() -> int | None:
+    """The tasks runnable on the machine now, this thread among them (Linux' /proc/stat
+    procs_running); None where it cannot be read."""
+    try:
+        with open("/proc/stat", "rb") as fh:
+            for line in fh:
+                if line.startswith(b"procs_running "):
+                    return int(line.split()[1])
+    except (OSError, ValueError, IndexError):
+        return None
+    return None
 
 
 def load_average() -> float | None:
@@ -119,9 +133,12 @@ class WorkerCount:
     load-average test (default: those this process may use).
     """
 
-    def __init__(self, clock=time.perf_counter, wait_ns=run_queue_wait_ns, load=load_average, cores=None):
+    def __init__(self, clock=time.perf_counter, wait_ns=run_queue_wait_ns, load=load_average, cores=None,
+                 runnable=runnable_tasks):
         self.clock, self.wait_ns, self.load = clock, wait_ns, load
         self.cores = cores if cores is not None else usable_cores()
+        # the machine-wide count of runnable tasks says how many cores are free only where all are ours
+        self.runnable = runnable if cores is not None or self.cores == (os.cpu_count() or 0) else (lambda: None)
         self.adapting = True
         self.log = None
         self.changes: list[WorkerChange] = []
@@ -215,7 +232,12 @@ class WorkerCount:
                 self._probe = _Probe(workers, max(1, workers // 2), rate, reason)
                 return
         if workers < self.most and self.clock() - self._fewer_since >= self._up_wait:
-            self._probe = _Probe(workers, min(self.most, 2 * workers), self._rate(workers), "up")
+            target = min(self.most, 2 * workers)
+            running = self.runnable()  # between launches: this thread and the other processes' tasks
+            if running is not None and self.cores - (running - 1) < target:
+                self._fewer_since = self.clock()  # no free cores for them: look again after the same wait
+                return
+            self._probe = _Probe(workers, target, self._rate(workers), "up")
 
     def _suspect(self, rate: float, reference: float | None, share: float | None) -> str | None:
         """Why a window at the current count suggests that the workers do not get the cores

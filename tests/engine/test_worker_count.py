@@ -12,16 +12,22 @@ from taichigran.engine.worker_count import WorkerCount, describe
 class Machine:
     """A made-up machine: ``rate(workers, t)`` steps/s and ``waiting(workers, t)`` (the share of its
     time each worker waits for a core) at wall time t [s]; ``schedstat``: whether the run-queue
-    wait can be read; ``load``: the load average."""
+    wait can be read; ``load``: the load average; ``others(t)``: the other processes' runnable
+    tasks (None: they cannot be read)."""
 
-    def __init__(self, rate, waiting=lambda w, t: 0.0, schedstat=True, load=1.0):
+    def __init__(self, rate, waiting=lambda w, t: 0.0, schedstat=True, load=1.0, others=lambda t: 0):
         self.rate, self.waiting, self.schedstat, self.load_average = rate, waiting, schedstat, load
+        self.others = others
         self.t = 0.0
         self.wait = 0.0  # [ns]
 
     def policy(self) -> WorkerCount:
+        def runnable():
+            others = self.others(self.t)
+            return None if others is None else others + 1
+
         return WorkerCount(clock=lambda: self.t, wait_ns=lambda: int(self.wait) if self.schedstat else None,
-                           load=lambda: self.load_average, cores=2)
+                           load=lambda: self.load_average, cores=2, runnable=runnable)
 
     def run(self, policy: WorkerCount, seconds: float, most: int = 2) -> list:
         """Launches for ``seconds`` of wall time; the worker count of each."""
@@ -50,12 +56,14 @@ def test_a_quiet_machine_stays_on_all_workers_in_launches_of_a_quarter_second():
     assert p.launch_steps(100, 2) == 100
 
 
-def test_contention_drops_to_one_worker_and_full_speed_returns_when_the_cores_are_free():
-    # from t = 10 s to 40 s another run wants the cores: two workers collapse (13x), one does not
+@pytest.mark.parametrize("tasks_readable", [True, False])
+def test_contention_drops_to_one_worker_and_full_speed_returns_when_the_cores_are_free(tasks_readable):
+    # from t = 10 s to 40 s another run wants the cores: two workers collapse (13x), one does not;
+    # the other run's worker is runnable all along (where the runnable tasks can be read)
     busy = lambda t: 10.0 <= t < 40.0  # noqa: E731
     rate = lambda w, t: (800.0 if w == 2 else 5400.0) if busy(t) else (10900.0 if w == 2 else 6600.0)  # noqa: E731
     waiting = lambda w, t: 0.5 if busy(t) and w == 2 else 0.0  # noqa: E731
-    m = Machine(rate, waiting)
+    m = Machine(rate, waiting, others=(lambda t: 1 if busy(t) else 0) if tasks_readable else (lambda t: None))
     p = m.policy()
     lines = []
     p.log = lines.append
@@ -72,9 +80,12 @@ def test_contention_drops_to_one_worker_and_full_speed_returns_when_the_cores_ar
     assert "other processes want the cores" in lines[0]
     # on one worker the launches are longer (each wakes the thread pool, slow on a busy machine)
     assert p.launch_steps(10**9, 1) == pytest.approx(5400 * wc.FEWER_LAUNCH_SECONDS, rel=0.01)
-    counts = m.run(p, 24.0)  # still busy: probes of two workers, ever rarer (2, 4, 8, 16 s apart)
+    # still busy: no free core for a second worker, so no probe of two where the runnable tasks
+    # say so, else probes of two, ever rarer (2, 4, 8, 16 s apart)
+    counts = m.run(p, 24.0)
     assert len(p.changes) == 1 and p.workers(2) == 1
-    assert 2 <= sum(1 for a, b in zip(counts, counts[1:]) if (a, b) == (1, 2)) <= 4
+    probes = sum(1 for a, b in zip(counts, counts[1:]) if (a, b) == (1, 2))
+    assert probes == 0 if tasks_readable else 2 <= probes <= 4
     m.run(p, 20.0)  # free again: back to two workers within the latest wait between probes
     assert [(c.before, c.after) for c in p.changes] == [(2, 1), (1, 2)]
     assert p.changes[1].reason == "the cores are free again" and p.workers(2) == 2
