@@ -243,7 +243,7 @@ class WorkerCount:
         """Why a window at the current count suggests that the workers do not get the cores
         (None: it does not)."""
         if share is not None and share >= CONTENDED_SHARE:
-            return f"its workers waited for a core {100 * share:.0f} % of the time"
+            return f"its workers waited for a core {100 * min(share, 1.0):.0f} % of the time"
         if reference is not None and rate < SLOWER * reference:
             return f"the steps got {reference / rate:.1f}x slower"
         if share is None:
