@@ -129,3 +129,41 @@ class CompactionRegimes(Compute):
             "final_regime": self.regime_at(float(self._time[-1])),
             "rule": {"fast": self.fast, "slow": self.slow, "half_width_decades": self.half_width, "min_gain": self.min_gain},
         }
+
+
+def period_means(time, phi, period: float | None):
+    """Means of phi over consecutive whole shaking periods: time (T,) [s] increasing, phi (T,),
+    period [s] (None or 0: the samples themselves). The first block starts at the first time
+    t > 0; each mean is stamped at its block's end. Returns (t (B,) [s], mean (B,)); NaN values
+    are skipped, a block without a finite value is dropped. At the settled start (t = 0) the bed
+    is at rest and needs no average: t = 0 is returned as it is, first."""
+    t, y = np.asarray(time, float), np.asarray(phi, float)
+    ok = np.isfinite(t) & np.isfinite(y)
+    t, y = t[ok], y[ok]
+    head_t, head_y = t[t <= 0][-1:], y[t <= 0][-1:]
+    t, y = t[t > 0], y[t > 0]
+    if not period or len(t) == 0:
+        return np.concatenate([head_t, t]), np.concatenate([head_y, y])
+    block = np.floor((t - 1e-12 * period) / period).astype(np.int64)
+    ends, means = [], []
+    for b in np.unique(block):
+        sel = block == b
+        ends.append((b + 1) * period)
+        means.append(float(np.mean(y[sel])))
+    return np.concatenate([head_t, ends]), np.concatenate([head_y, means])
+
+
+def resolution(time, phi, period: float | None) -> float:
+    """The smallest change of phi(t) a curve resolves [same unit as phi]: the standard deviation of
+    one period mean (:func:`period_means`) about the next, sqrt(var(d) / 2) of the first
+    differences d of the period means over the second half of the curve (where it is flattest;
+    their median, the trend, removed). It holds both the fluctuations of the packing and the
+    step of the definition itself (one sphere entering a counting region moves ``core`` by its
+    volume over the region's). NaN with fewer than 3 period means there."""
+    t, m = period_means(time, phi, period)
+    m = m[t > 0]
+    m = m[len(m) // 2:]
+    if len(m) < 3:
+        return float("nan")
+    d = np.diff(m)
+    return float(np.sqrt(np.mean((d - np.median(d)) ** 2) / 2.0))

@@ -16,6 +16,7 @@ from . import figures as fg
 from .fields import VelocityField
 from .figure_style import waiting_time_colors
 from .packing import PackingFraction
+from .summary import PHI_AXIS_DEFINITION
 from .user_observables import entries_of, figure_observables
 
 #: the figures ``analyze(figures=...)`` chooses from
@@ -98,16 +99,12 @@ def _draw(name, written, skipped, stem, results, ensembles, with_msd, lindemann,
             skipped["rmsd"] = "no run with rotation (all runs frictionless, xmu = 0, or no rotational MSD recorded)"
 
     if name == "parameter":
-        points = _parameter_points(results)
+        points, fallback = _parameter_points(results)
         if len(points) >= 2:
-            requested = [pt for pt in points if _same_window(pt.window, fit_window)]
-            if len(requested) == len(points):
-                wl = "fit over " + _window_label(fit_window)
-            elif requested:
-                wl = "fit over " + _window_label(fit_window) + ", else the last lag decade"
-            else:
-                wl = "fit over the last decade of lags reached"
-            written["parameter"] = fg.figure_parameter(points, stem("parameter"), lag_used, wl, lindemann)
+            wl = "fit over " + (_window_label(fit_window) if not fallback else "the last decade of lags reached "
+                                "(no waiting time reaches " + _window_label(fit_window) + ")")
+            written["parameter"] = fg.figure_parameter(points, stem("parameter"), lag_used, wl, lindemann,
+                                                       phi_definition=PHI_AXIS_DEFINITION)
         else:
             skipped["parameter"] = "needs at least two waiting times with a packing fraction and an MSD at the fixed lag"
 
@@ -148,9 +145,10 @@ def _msd_rmsd_entries(rot, with_msd):
         kind = "dense" if r.params.dense_start else ("frictional" if rotating else "frictionless")
         entries.append(fg.MSDRMSDEntry(label=r.label, kind=kind, lags=m.lags, waiting_times=m.waiting_times,
                                        msd=m.translational, rmsd=m.curve("rotational") if rotating else None))
-        if r in rot and r.phi is not None and "centers" in r.phi.mean and m.phi_w is not None:
-            inset.append(fg.PhiInset(time=r.phi.time, phi=r.phi.mean["centers"], kind=kind, marker_times=m.waiting_times,
-                                     marker_phi=m.phi_w, reference=r.params.start_packing_fraction))
+        if r in rot and r.phi is not None and PHI_AXIS_DEFINITION in r.phi.mean and m.phi_w is not None:
+            inset.append(fg.PhiInset(time=r.phi.time, phi=r.phi.mean[PHI_AXIS_DEFINITION], kind=kind, marker_times=m.waiting_times,
+                                     marker_phi=m.phi_w, reference=r.params.start_packing_fraction,
+                                     definition=PHI_AXIS_DEFINITION))
     if any(e.kind == "dense" for e in entries):
         refs = [r.params.start_packing_fraction for r in rot if r.params.dense_start]
         if inset and refs and refs[0]:
@@ -159,11 +157,16 @@ def _msd_rmsd_entries(rot, with_msd):
 
 
 def _parameter_points(results):
-    """Fig. 4: one point per (ensemble, t_w) with a packing fraction and an MSD or exponent."""
+    """Fig. 4: one point per (ensemble, t_w) with a packing fraction and an MSD at the fixed lag or
+    an exponent; (points, fallback). The exponents are those of the fit window; only when no
+    ensemble has one there, those of the last decade of lags reached (fallback True), and the
+    figure says so."""
+    fallback = not any(ex["alpha"] is not None for r in results for ex in r.summary["exponent"])
+    key = "exponent_last_decade" if fallback else "exponent"
     points = []
     for r in results:
         gs = r.summary
-        for at, ex in zip(gs["msd_at_lag"], gs["exponent"]):
+        for at, ex in zip(gs["msd_at_lag"], gs[key]):
             if at["phi"] is None or (at["mean"] is None and ex["alpha"] is None):
                 continue
             points.append(fg.ParameterPoint(
@@ -171,12 +174,7 @@ def _parameter_points(results):
                 alpha=ex["alpha"] if ex["alpha"] is not None else np.nan, alpha_error=ex["alpha_error"],
                 gamma=r.params.gamma, frictional=bool(r.params.xmu), window=ex["window"], ensemble=r.index,
                 waiting_time=at["waiting_time"]))
-    return points
-
-
-def _same_window(a, b) -> bool:
-    return all((x is None and y is None) or (x is not None and y is not None and abs(x - y) <= 1e-9 * max(abs(y), 1e-300))
-               for x, y in zip(a, b))
+    return points, fallback
 
 
 def _window_label(window) -> str:

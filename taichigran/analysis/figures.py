@@ -92,7 +92,8 @@ class MSDRMSDEntry:
 @dataclass(frozen=True)
 class PhiInset:
     """phi(t) for the inset of Fig. 3, markers (marker_times [s], marker_phi) at the waiting times,
-    and a horizontal line at ``reference`` (the dense start's phi) when given."""
+    and a horizontal line at ``reference`` (the dense start's phi) when given; ``definition``: the
+    packing-fraction definition of ``phi``."""
 
     time: np.ndarray
     phi: np.ndarray
@@ -100,6 +101,7 @@ class PhiInset:
     marker_times: np.ndarray
     marker_phi: np.ndarray
     reference: float | None = None
+    definition: str = "centers"
 
 
 @dataclass(frozen=True)
@@ -309,15 +311,17 @@ def figure_msd_rmsd(entries, stem: str, inset=None, experiment=None) -> list:
             if refs:
                 ins.axhline(refs[0], color="0.5", lw=0.7)
             ins.set_xlabel(r"$t$ [s]", fontsize=6, labelpad=1)
-            ins.set_ylabel(r"$\phi$", fontsize=6, labelpad=1)
+            ins.set_ylabel(rf"$\phi_\mathrm{{{inset[0].definition}}}$", fontsize=6, labelpad=1)
             ins.tick_params(labelsize=5.5)
             ins.minorticks_off()
         return save(fig, stem)
 
 
 # ---- Fig. 4: MSD at a fixed lag and the exponent against phi ---------------------------------------
-def figure_parameter(points, stem: str, lag: float, window_label: str, lindemann: float | None) -> list:
-    """(a) MSD at ``lag`` against phi(t_w), (b) the power-law exponent against phi(t_w).
+def figure_parameter(points, stem: str, lag: float, window_label: str, lindemann: float | None,
+                     phi_definition: str = "centers") -> list:
+    """(a) MSD at ``lag`` against phi(t_w), (b) the power-law exponent against phi(t_w), phi in
+    ``phi_definition`` (:mod:`taichigran.analysis.packing`).
 
     points: list of :class:`ParameterPoint`. Circles frictionless, diamonds frictional; colour by Gamma; thin grey
     lines join an ensemble's points in t_w order; the Lindemann line in (a)."""
@@ -352,7 +356,7 @@ def figure_parameter(points, stem: str, lag: float, window_label: str, lindemann
         ax_a.set_ylabel(rf"MSD($\Delta t$ = {lag:.3g} s) [m$^2$]")
         ax_b.set_ylabel(r"exponent $\alpha$")
         ax_b.axhline(1.0, color="0.6", lw=0.6)
-        ax_b.set_xlabel(r"packing fraction $\phi(t_w)$")
+        ax_b.set_xlabel(rf"packing fraction $\phi_\mathrm{{{phi_definition}}}(t_w)$")
         ax_a.set_title("(a)", loc="left")
         ax_b.set_title("(b)", loc="left")
         ax_b.text(0.02, 0.96, window_label, transform=ax_b.transAxes, va="top", ha="left", fontsize=6.5,

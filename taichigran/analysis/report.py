@@ -48,7 +48,7 @@ from .experiment import ratios_at_experiment_lags, read_experiment_csv
 from .exponents import lindemann_msd
 from .figure_choice import FIGURE_FILES, FIGURES, draw_figures
 from .grouping import DEFINITIONS, ensembles, load_run
-from .summary import finite_or_none, fixed_lag, summarize
+from .summary import PHI_AXIS_DEFINITION, finite_or_none, summarize
 
 __all__ = ["analyze", "FIGURES", "FIGURE_FILES", "DEFINITIONS", "DEFAULT_DWS"]
 
@@ -106,13 +106,12 @@ def analyze(run_dirs, out_dir=None, figures="all", msd_lag: float = 0.1, fit_win
     groups = ensembles(runs)
     diameter = next((r.diameter for r in runs if r.diameter), None)
     lind = lindemann_msd(diameter) if diameter else None
-    lag_used = fixed_lag(runs, msd_lag, notes)
-    results = [summarize(i, g, averager, lag_used, fit_window, dws_model, notes)
+    results = [summarize(i, g, averager, msd_lag, fit_window, dws_model, notes)
                for i, g in track(list(enumerate(groups)), "ensembles")]
     if "msd" in experiment:
         for r in results:
             r.summary["experiment"] = _experiment_ratios(experiment["msd"], r)
-    written, skipped = draw_figures(wanted, results, groups, out_dir, lind, lag_used, fit_window, dws_model,
+    written, skipped = draw_figures(wanted, results, groups, out_dir, lind, msd_lag, fit_window, dws_model,
                                     field_frames, field_bins, notes, experiment=experiment,
                                     field_steps=None if field_steps is None else int(field_steps), track=track)
     notes = list(dict.fromkeys(notes))  # unique, in order
@@ -124,9 +123,9 @@ def analyze(run_dirs, out_dir=None, figures="all", msd_lag: float = 0.1, fit_win
         "groups": [r.summary for r in results],
         "figures": {"written": written, "skipped": skipped},
         "parameters": {
-            "msd_lag_requested": msd_lag,
-            "msd_lag": lag_used,
-            "fit_window_requested": list(fit_window),
+            "msd_lag": msd_lag,
+            "fit_window": list(fit_window),
+            "phi_axis_definition": PHI_AXIS_DEFINITION,
             "error": error,
             "lindemann_msd": lind,
             "field_steps": field_steps,

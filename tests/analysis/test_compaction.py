@@ -44,3 +44,55 @@ def test_bad_input():
         CompactionRegimes().compute([0.0, 1.0], [0.5, 0.6])
     with pytest.raises(InputError, match="0 < slow < fast < 1"):
         CompactionRegimes(fast=0.1, slow=0.5)
+
+
+def test_period_means_average_whole_periods_and_keep_the_settled_start():
+    from taichigran.analysis.compaction import period_means
+
+    t = np.arange(0, 0.0501, 0.001)  # 1 ms samples, 10 ms period
+    y = 0.6 + 0.01 * np.sin(2 * np.pi * 100 * t) + 0.1 * t
+    tb, mb = period_means(t, y, 0.01)
+    assert tb[0] == 0.0 and mb[0] == y[0]
+    np.testing.assert_allclose(tb[1:], [0.01, 0.02, 0.03, 0.04, 0.05])
+    # the sine averages out over a whole period: the block (0, 10 ms] holds t = 1..10 ms
+    np.testing.assert_allclose(mb[1], np.mean(y[1:11]), rtol=0, atol=1e-15)
+    np.testing.assert_allclose(mb[1], 0.6 + 0.1 * np.mean(t[1:11]), atol=1e-12)
+    t2, m2 = period_means(t, y, None)
+    np.testing.assert_array_equal(t2, t) and np.testing.assert_array_equal(m2, y)
+
+
+def test_resolution_measures_the_step_of_a_counting_definition():
+    """A curve that flips between two levels 0.003 apart from one period to the next (one sphere
+    in or out of a small counting region) resolves ~0.003; a smooth one resolves its noise."""
+    from taichigran.analysis.compaction import resolution
+
+    rng = np.random.default_rng(0)
+    t = np.arange(0, 2.0, 0.01) + 0.01  # one sample per 10 ms period
+    stepped = 0.640 + 0.003 * rng.integers(0, 2, len(t))
+    smooth = 0.620 + 1e-4 * rng.standard_normal(len(t))
+    r_step, r_smooth = resolution(t, stepped, 0.01), resolution(t, smooth, 0.01)
+    assert 0.0015 < r_step < 0.006
+    assert 5e-5 < r_smooth < 2e-4
+
+
+def test_the_regimes_use_the_first_definition_that_resolves_the_minimum_gain():
+    """core flips by 0.003 from one period to the next (coarser than half the 0.002 minimum gain)
+    and shows no trend; bulk is smooth and densifies by 0.004: the regimes are located in bulk, and the summary says why."""
+    from taichigran.analysis.summary import PhiCurves, _phi_regimes
+
+    class _P:
+        frequency = 100.0
+
+    class _R:
+        params = _P()
+
+    rng = np.random.default_rng(3)
+    t = np.arange(0, 1.0, 0.001)
+    bulk = 0.620 + 0.004 * np.log10(1 + t / 0.01) / np.log10(1 + 1.0 / 0.01) + 2e-5 * rng.standard_normal(len(t))
+    core = 0.640 + 0.003 * np.repeat(rng.integers(0, 2, len(t) // 10 + 1), 10)[:len(t)]  # a sphere in or out, per period
+    phi = PhiCurves(time=t, mean={"core": core, "bulk": bulk, "centers": bulk + 0.1}, error={}, period=0.01)
+    out = _phi_regimes(phi, [_R()])
+    assert out["definition"] == "bulk" and out["period_averaged"] is True
+    assert out["resolution"]["core"] > 0.001 and out["resolution"]["bulk"] < 1e-4
+    assert "resolving half the minimum gain" in out["choice"]
+    assert out["densifies"] is True and out["gain"] == pytest.approx(0.004, abs=5e-4)

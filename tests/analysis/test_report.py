@@ -8,8 +8,8 @@ import pytest
 from taichigran.analysis.report import FIGURE_FILES, analyze
 from taichigran.cli import main as cli_main
 
-GROUP_KEYS = {"label", "runs", "n_runs", "parameters", "final_phi", "msd_at_lag", "exponent",
-              "plateau_msd", "regimes", "msd_rmsd_ratio", "dws", "msd_source"}
+GROUP_KEYS = {"label", "runs", "n_runs", "parameters", "final_phi", "msd_at_lag", "exponent", "exponent_last_decade",
+              "rotation", "phi_regimes", "plateau_msd", "regimes", "msd_rmsd_ratio", "dws", "msd_source"}
 
 
 
@@ -50,11 +50,14 @@ def test_ensemble_and_frictional_runs_write_every_figure_and_the_summary(make_ru
     assert fin["n_runs"] == 2 and fin["error"] is not None and 0.58 < fin["mean"] < 0.61
     assert ens["seeds"] == [1, 2]
     # exponents with uncertainties, the plateau, MSD/rMSD only with friction
-    assert all(e["alpha"] is not None for e in ens["exponent"])
+    # (0.5 s is beyond these 0.11 s runs: the paper-window exponent is null, the last decade has its own key)
+    assert all(e["alpha"] is None and "fewer than 3" in e["reason"] for e in ens["exponent"])
+    assert all(e["alpha"] is not None and e["alpha_error"] is not None for e in ens["exponent_last_decade"])
     assert ens["plateau_msd"]["mean"] > 0
     assert ens["msd_rmsd_ratio"] is None
     ratio = fric["msd_rmsd_ratio"]["at_lag"][0]["mean"]
-    assert 1e2 < ratio < 1e5  # the synthetic rMSD is ~1e-4 of the MSD at short lags, growing with the lag
+    # the synthetic rMSD is 1e-4 (1 + lag / 1 ms) of the container-frame MSD: at the paper's lag 0.1 s
+    assert ratio == pytest.approx(1e4 / (1 + 0.1 / 1e-3), rel=1e-3)  # (log-log interpolation between lags)
     assert fric["dws"]["decay_time"]["rotational"] > fric["dws"]["decay_time"]["translational"]
     assert len(fric["dws"]["decay_time_per_waiting_time"]["translational"]) == 3
     assert summary["parameters"]["dws"]["geometry"] == "backscattering"
