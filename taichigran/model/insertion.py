@@ -3,11 +3,14 @@
 from __future__ import annotations
 
 import math
+from typing import TYPE_CHECKING
 
 import numpy as np
 
-from ..config import Config
 from ..errors import InputError
+
+if TYPE_CHECKING:  # model/ is below config/: the type only, for the reader
+    from ..config import Config
 
 INSERTION_FRACTION = 0.2  # solid fraction of the automatic insertion region
 

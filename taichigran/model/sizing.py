@@ -1,9 +1,14 @@
 """Sizes of the engine's arrays (no Taichi needed: ``taichigran info`` and ``bench`` use it)."""
 
-import math
+from __future__ import annotations
 
-from ..config import Config
+import math
+from typing import TYPE_CHECKING
+
 from .stability import diameter_range
+
+if TYPE_CHECKING:  # model/ is below config/: the type only, for the reader
+    from ..config import Config
 
 
 #: Systems below this many particles keep their fields in the caches of a small machine: the

@@ -11,9 +11,12 @@ Tangential springs count only where friction is on (xmu > 0: with xmu = 0, F_t =
 from __future__ import annotations
 
 import math
+from typing import TYPE_CHECKING
 
-from ..config import Config
 from ..errors import InputError
+
+if TYPE_CHECKING:  # model/ is below config/: the type only, for the reader
+    from ..config import Config
 
 ROTATIONAL_FACTOR = 3.5
 

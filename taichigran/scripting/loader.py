@@ -20,6 +20,7 @@ import os
 import sys
 from dataclasses import dataclass
 
+from ..config.code_paths import module_file
 from ..errors import InputError
 
 
@@ -43,14 +44,6 @@ def _split(spec: str, what: str) -> tuple[str, str]:
     if not module or not name:
         raise InputError(f"{what} {spec!r}: expected \"module:name\" (e.g. \"drag.py:air_drag\")")
     return module, name
-
-
-def _module_file(module: str, base_dir: str | None) -> str | None:
-    base = base_dir or os.getcwd()
-    if module.endswith(".py"):
-        return module if os.path.isabs(module) else os.path.join(base, module)
-    candidate = os.path.join(base, *module.split(".")) + ".py"
-    return candidate if os.path.isfile(candidate) else None
 
 
 def _import_file(path: str, spec: str, what: str):
@@ -90,21 +83,6 @@ def _file_sha256(path: str) -> str:
         return hashlib.sha256(fh.read()).hexdigest()
 
 
-def absolute_spec(spec: str, base_dir: str | os.PathLike) -> str:
-    """``spec`` with its module rewritten as the absolute path of its file when it names a
-    ``.py`` file relative to ``base_dir`` (or ``<base_dir>/<module>.py`` exists); other specs
-    (importable modules, absolute paths, malformed ones) unchanged. Imports nothing."""
-    if not isinstance(spec, str) or spec.count(":") != 1:
-        return spec
-    module, name = (part.strip() for part in spec.split(":"))
-    if not module or not name:
-        return spec
-    path = _module_file(module, os.fspath(base_dir))
-    if path is None or os.path.isabs(module) or not os.path.isfile(path):
-        return spec
-    return f"{os.path.abspath(path)}:{name}"
-
-
 def load(spec: str, base_dir: str | os.PathLike | None = None, *, what: str = "hook") -> tuple[object, HookSource]:
     """The object named by ``spec`` ("module:name") and its :class:`HookSource`.
 
@@ -113,7 +91,7 @@ def load(spec: str, base_dir: str | os.PathLike | None = None, *, what: str = "h
     """
     module, name = _split(spec, what)
     base = os.fspath(base_dir) if base_dir is not None else None
-    path = _module_file(module, base)
+    path = module_file(module, base)
     mod = _import_file(path, spec, what) if path else _import_module(module, spec, what)
     obj = mod
     for part in name.split("."):

@@ -155,16 +155,6 @@ def load_sweep(path, out_dir=None, threads: int | None = None) -> Sweep:
                  out_dir=out_dir, members=ordered)
 
 
-def is_sweep_file(path) -> bool:
-    """Whether a TOML file is a sweep file (it has [[family]] tables) rather than a preset
-    (for ``taichigran presets``, which lists the presets of presets/ beside the sweep files)."""
-    try:
-        with open(path, "rb") as fh:
-            return isinstance(tomllib.load(fh).get("family"), list)
-    except (OSError, tomllib.TOMLDecodeError, UnicodeDecodeError):
-        return False
-
-
 def _table(value, where) -> dict:
     if not isinstance(value, dict):
         raise InputError(f"{where} must be a table")

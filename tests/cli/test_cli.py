@@ -172,7 +172,7 @@ def test_blow_up_exits_3_with_one_line(tmp_path, capsys):
 
 def test_presets_and_info(capsys):
     from taichigran.config import presets_dir
-    from taichigran.sweep.spec import is_sweep_file
+    from taichigran.config import is_sweep_file
 
     code, out, _ = run_cli(capsys, "presets")
     assert code == 0
@@ -264,11 +264,11 @@ def test_interrupt_or_kill_then_resume_matches_uninterrupted(tmp_path, capsys, s
 
 def test_presets_when_every_preset_is_invalid(tmp_path, capsys, monkeypatch):
     """Each invalid preset gets a row saying why; no footer about estimates (there are none)."""
-    import taichigran.config
+    import taichigran.config.presets
 
     (tmp_path / "broken.toml").write_text("[particles\n")
     (tmp_path / "unstable.toml").write_text("[run]\ndt = 1.0\n")
-    monkeypatch.setattr(taichigran.config, "presets_dir", lambda: str(tmp_path))
+    monkeypatch.setattr(taichigran.config.presets, "presets_dir", lambda: str(tmp_path))
     code, out, err = run_cli(capsys, "presets")
     assert code == 0, err
     assert "broken" in out and "unstable" in out and out.count("(invalid:") == 2

@@ -139,7 +139,7 @@ def test_bundled_sweeps_expand_without_errors():
 
 
 def test_sweep_files_are_told_from_presets():
-    from taichigran.sweep.spec import is_sweep_file
+    from taichigran.config import is_sweep_file
 
     assert is_sweep_file("presets/sweep-quick.toml") and is_sweep_file("presets/sweep-paper.toml")
     assert not is_sweep_file("presets/quick.toml") and not is_sweep_file("presets/missing.toml")
