@@ -64,6 +64,16 @@ class Config:
         law = self.shaking.law()
         return None if law is None else law.gamma(self.gravity.reference)
 
+    def settling_config(self) -> "Config":
+        """The config of the settling phase: this one with settle.xmu and settle.wall_xmu as the
+        pair and wall Coulomb ratios where they are set (itself when neither changes one)."""
+        st, changes = self.settle, {}
+        if st.xmu is not None and st.xmu != self.contact.xmu:
+            changes["contact.xmu"] = st.xmu
+        if st.wall_xmu is not None and st.wall_xmu != self.wall.xmu:
+            changes["wall.xmu"] = st.wall_xmu
+        return self.replace(changes) if changes else self
+
     # ---- conversion ---------------------------------------------------------------------
     def to_dict(self) -> dict:
         """Nested plain dict with TOML key names (``hooks`` only when there are any, with the

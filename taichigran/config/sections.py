@@ -165,13 +165,31 @@ class Shaking:
 
 @dataclass
 class Settle:
-    """Sedimentation: ends when the mean kinetic energy per particle is below
-    ke_threshold * m g d (after at least the free-fall time of the insertion region),
-    or fails after max_time [s]; the criterion is checked every check_interval [s]."""
+    """The preparation before shaking (docs/model.md, "Protocol"): placement, then sedimentation.
+
+    placement: ``"insertion"`` (default): random non-overlapping centres in the insertion region
+    (box.insertion_height), at rest; ``"overlapping"``: uniform random centres in the whole box,
+    overlaps allowed, relaxed before gravity acts (the overlaps removed by steepest descent on the
+    overlap energy, :func:`taichigran.model.insertion.relax_overlaps`; the lid at box.size[2]).
+
+    Sedimentation ends, by default, when the mean kinetic energy per particle is below
+    ke_threshold * m g d (after at least the free-fall time of the insertion region; a larger
+    threshold starts the shaking earlier, while the bed still moves), or fails after max_time
+    [s]; the criterion is checked every check_interval [s]. time > 0 [s] instead: the shaking
+    starts after exactly this much settling, at rest or not (the bed must be below the lid).
+
+    xmu, wall_xmu: the pair and wall Coulomb ratios during settling, when they differ from the
+    shaking's contact.xmu and wall.xmu (unset: the same); e.g. settling with friction, then
+    frictionless shaking. The state (positions, velocities, spins, orientations) is carried into
+    the shaking; the contacts' shear histories start empty there (as with initial.from)."""
 
     ke_threshold: float = 1e-4
     max_time: float = 0.5
     check_interval: float = 1e-3
+    time: float = 0.0
+    placement: str = "insertion"
+    xmu: float | None = None
+    wall_xmu: float | None = None
 
 
 @dataclass

@@ -100,6 +100,7 @@ def validate(cfg) -> None:
     positive("settle.ke_threshold", cfg.settle.ke_threshold)
     positive("settle.max_time", cfg.settle.max_time)
     positive("settle.check_interval", cfg.settle.check_interval)
+    _validate_settle(cfg)
     non_negative("neighbor.skin", cfg.neighbor.skin)
     positive("run.dt", cfg.run.dt)
     if cfg.run.arch in ARCHS and cfg.run.arch not in ENGINE_ARCHS:
@@ -136,3 +137,26 @@ def validate(cfg) -> None:
             f"{p.count} particles (solid volume {solid:.3g} m^3) do not fit in box.size {cfg.box.size}: "
             f"a random packing (phi ~ 0.58) of them needs {solid / 0.58:.3g} m^3, the box has {volume:.3g} m^3"
         )
+
+
+#: the placements of ``settle.placement``
+PLACEMENTS = ("insertion", "overlapping")
+
+
+def _validate_settle(cfg) -> None:
+    """The preparation variants of [settle] (placement, a settling time, other friction)."""
+    st = cfg.settle
+    non_negative("settle.time", st.time)
+    if st.placement not in PLACEMENTS:
+        raise InputError(f"settle.placement must be one of {', '.join(PLACEMENTS)}, got {st.placement!r}")
+    if st.placement == "overlapping" and cfg.box.insertion_height > 0:
+        raise InputError("box.insertion_height is not used with settle.placement = \"overlapping\" (the spheres are "
+                         "placed in the whole box, the lid at box.size[2]): leave it 0")
+    for key, kt_key in (("xmu", "contact.kt"), ("wall_xmu", "wall.kt")):
+        value = getattr(st, key)
+        if value is None:
+            continue
+        non_negative(f"settle.{key}", value)
+        kt = cfg.contact.kt if key == "xmu" else cfg.wall.kt
+        if value > 0 and kt <= 0:
+            raise InputError(f"{kt_key} must be positive when settle.{key} > 0")

@@ -58,8 +58,8 @@ def _written_keys(name: str, sec) -> set:
         if sec.schedule != "constant":
             keys.add("schedule")
     else:
-        return {f.name for f in dataclasses.fields(sec)}
-    return {k for k in keys if getattr(sec, k) is not None}
+        keys = {f.name for f in dataclasses.fields(sec)}
+    return {k for k in keys if getattr(sec, k) is not None}  # an unset optional key is left out
 
 
 def _hook_table(hook: Hook) -> dict:

@@ -1,8 +1,9 @@
 """The preparation protocol (MODEL.md section 5): insert, settle, start shaking.
 
-1. :func:`insert_particles`: random non-overlapping positions in the insertion region, at rest;
+1. :func:`insert_particles`: random non-overlapping positions in the insertion region, at rest
+   (or, settle.placement = "overlapping", uniform in the box with the overlaps relaxed away);
 2. :func:`settle`: sediment under gravity until :func:`at_rest` (the settle criterion, read
-   from ``cfg.settle``), checked every settle.check_interval;
+   from ``cfg.settle``), checked every settle.check_interval (or for exactly settle.time);
 3. :func:`start_shaking`: lower the lid to box.size[2] and start the shaking clock at t = 0.
 
 The runner and the sandbox drive a :class:`~taichigran.engine.simulation.Simulation` through
@@ -22,13 +23,19 @@ from ..model import insertion
 
 
 def insert_particles(sim) -> None:
-    """Step 1: random non-overlapping positions in the insertion region (the box up to the lid
-    height), at rest, numbered in (z, y, x) cell order (neighbours near each other in memory)."""
+    """Step 1 (settle.placement): random non-overlapping positions in the insertion region (the
+    box up to the lid height), or uniform positions in the whole box with their overlaps relaxed
+    away (``"overlapping"``, :func:`taichigran.model.insertion.relax_overlaps`; gravity acts only
+    afterwards, in :func:`settle`); at rest, numbered in (z, y, x) cell order (neighbours near
+    each other in memory)."""
     s = sim.get_state()
     radii, mass = s["radius"], s["mass"]
     lo = (0.0, 0.0, 0.0)
     hi = (sim.box[0], sim.box[1], sim.lid_height)
-    pos = insertion.random_positions(radii, lo, hi, sim._rng)
+    if sim.cfg.settle.placement == "overlapping":
+        pos, _ = insertion.relax_overlaps(insertion.uniform_positions(radii, lo, hi, sim._rng), radii, lo, hi)
+    else:
+        pos = insertion.random_positions(radii, lo, hi, sim._rng)
     order = insertion.spatial_order(pos, 2 * radii.max())
     sim.set_state(position=pos[order], velocity=np.zeros((sim.n, 3)), angular_velocity=np.zeros((sim.n, 3)),
                   radius=radii[order], mass=mass[order])
@@ -59,10 +66,19 @@ def at_rest(sim, since: float = 0.0) -> bool:
 def settle(sim, progress=None) -> float:
     """Step 2: step until :func:`at_rest`, checked every settle.check_interval; progress(time,
     kinetic_energy_ratio) is called at each check. Returns the settling time [s]; raises
-    SimulationError after settle.max_time."""
+    SimulationError after settle.max_time. With settle.time > 0: exactly round(time / dt) steps,
+    at rest or not (shaking a bed that still moves)."""
     s = sim.cfg.settle
     chunk = max(1, int(round(s.check_interval / sim.dt)))
     t0 = sim.time
+    if s.time > 0:
+        left = int(round(s.time / sim.dt))
+        while left > 0:
+            sim.step(min(chunk, left))
+            left -= min(chunk, left)
+            if progress is not None:
+                progress(sim.time - t0, kinetic_energy_ratio(sim))
+        return sim.time - t0
     while True:
         sim.step(chunk)
         if progress is not None:

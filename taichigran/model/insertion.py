@@ -1,4 +1,5 @@
-"""Particle sizes and random non-overlapping insertion (numpy, seeded, deterministic)."""
+"""Particle sizes and random placement (numpy, seeded, deterministic): random sequential
+insertion without overlap, or uniform centres with overlaps relaxed away (:func:`relax_overlaps`)."""
 
 from __future__ import annotations
 
@@ -34,7 +35,10 @@ def draw_radii(cfg: Config, rng: np.random.Generator) -> np.ndarray:
 
 def insertion_height(cfg: Config, radii: np.ndarray) -> float:
     """Height [m] of the insertion region: the box, or taller so that the particles occupy at
-    most INSERTION_FRACTION of it (random sequential addition jams near 0.38)."""
+    most INSERTION_FRACTION of it (random sequential addition jams near 0.38); the box itself
+    for settle.placement = "overlapping"."""
+    if cfg.settle.placement == "overlapping":
+        return cfg.box.size[2]
     if cfg.box.insertion_height > 0:
         return cfg.box.insertion_height
     lx, ly, lz = cfg.box.size
@@ -95,3 +99,82 @@ def spatial_order(pos: np.ndarray, cell: float) -> np.ndarray:
     """Permutation sorting positions by (z, y, x) cell."""
     c = np.floor((pos - pos.min(axis=0)) / cell).astype(np.int64)
     return np.lexsort((c[:, 0], c[:, 1], c[:, 2]))
+
+
+#: the largest overlap [fraction of the smallest diameter] :func:`relax_overlaps` leaves
+RELAXED_OVERLAP = 1e-3
+
+
+def uniform_positions(radii: np.ndarray, lo, hi, rng: np.random.Generator) -> np.ndarray:
+    """Centres (N,3) [m] drawn uniformly in the box [lo, hi] shrunk by each radius (overlaps allowed)."""
+    lo, hi = np.asarray(lo, dtype=float), np.asarray(hi, dtype=float)
+    span = hi - lo - 2 * radii[:, None]
+    if np.any(span < 0):
+        raise InputError(f"a particle of radius {radii.max():g} m does not fit in the box")
+    return lo + radii[:, None] + span * rng.random((len(radii), 3))
+
+
+def overlapping_pairs(pos: np.ndarray, radii: np.ndarray):
+    """The pairs i < j whose spheres overlap: (i (P,), j (P,), unit normal n_ij (P,3) from j to
+    i, overlap r_i + r_j - |x_i - x_j| (P,) [m] > 0), found on a cell grid of edge 2 max(r)."""
+    n = len(radii)
+    cell = 2.0 * radii.max()
+    c = np.floor((pos - pos.min(axis=0)) / cell).astype(np.int64) + 1
+    dims = c.max(axis=0) + 2
+    key = (c[:, 2] * dims[1] + c[:, 1]) * dims[0] + c[:, 0]
+    order = np.argsort(key, kind="stable")
+    sorted_keys = key[order]
+    pi, pj = [], []
+    for dz in (-1, 0, 1):
+        for dy in (-1, 0, 1):
+            for dx in (-1, 0, 1):
+                nk = key + (dz * dims[1] + dy) * dims[0] + dx
+                start = np.searchsorted(sorted_keys, nk, "left")
+                count = np.searchsorted(sorted_keys, nk, "right") - start
+                total = int(count.sum())
+                if total == 0:
+                    continue
+                i = np.repeat(np.arange(n), count)
+                within = np.arange(total) - np.repeat(np.cumsum(count) - count, count)
+                j = order[np.repeat(start, count) + within]
+                keep = i < j
+                pi.append(i[keep])
+                pj.append(j[keep])
+    i = np.concatenate(pi) if pi else np.zeros(0, np.int64)
+    j = np.concatenate(pj) if pj else np.zeros(0, np.int64)
+    d = pos[i] - pos[j]
+    dist = np.sqrt(np.sum(d * d, axis=1))
+    overlap = radii[i] + radii[j] - dist
+    hit = overlap > 0
+    i, j, d, dist, overlap = i[hit], j[hit], d[hit], dist[hit], overlap[hit]
+    normal = d / np.maximum(dist, 1e-300)[:, None]
+    return i, j, normal, overlap
+
+
+def relax_overlaps(pos: np.ndarray, radii: np.ndarray, lo, hi, tolerance: float = RELAXED_OVERLAP,
+                   max_iterations: int = 10000) -> tuple[np.ndarray, int]:
+    """Remove the overlaps of spheres (centres (N,3) [m], radii (N,) [m]) in the box [lo, hi] by
+    steepest descent on the overlap energy E = sum_pairs delta_ij^2 / 2 + sum_walls delta_iw^2 / 2:
+    each step moves the two spheres of every overlapping pair apart along its normal by a quarter
+    of its overlap each (an isolated overlap halves per step), and a sphere out of a wall by its
+    whole overlap, until the largest overlap is below ``tolerance`` times the
+    smallest diameter (LAMMPS users relax such a start with ``minimize`` on a soft pair style or
+    ``fix nve/limit``). Returns (relaxed centres (N,3), iterations). Raises InputError when it
+    does not converge (a packing too dense to relax: above random close packing)."""
+    lo, hi = np.asarray(lo, dtype=float), np.asarray(hi, dtype=float)
+    x = np.array(pos, dtype=float)
+    limit = tolerance * 2.0 * float(radii.min())
+    r = radii[:, None]
+    for it in range(max_iterations):
+        i, j, normal, overlap = overlapping_pairs(x, radii)
+        below, above = np.maximum(lo + r - x, 0.0), np.maximum(x + r - hi, 0.0)
+        worst = max(float(overlap.max(initial=0.0)), float(below.max(initial=0.0)), float(above.max(initial=0.0)))
+        if worst <= limit:
+            return x, it
+        push = 0.25 * overlap[:, None] * normal
+        step = np.zeros_like(x)
+        np.add.at(step, i, push)
+        np.add.at(step, j, -push)
+        x += step + below - above
+    raise InputError(f"the overlapping placement did not relax in {max_iterations} steps (largest overlap "
+                     f"{worst:.3g} m): the spheres fill too much of the box for a loose start")

@@ -122,6 +122,8 @@ class Run:
             cfg = cfg.replace({"initial.from": os.path.abspath(os.path.expanduser(cfg.initial.source))})
         plan = Plan.from_config(cfg)
         stability.check_time_step(cfg)
+        if not cfg.initial.source:
+            stability.check_time_step(cfg.settling_config())  # settle.xmu / settle.wall_xmu
         from ..engine.simulation import Simulation
         from ..scripting.hooks import load_hooks
 
@@ -358,22 +360,7 @@ class Run:
                      "(quicker to start, each step slower)")
         self.log(f"output: {self.directory}")
         if self._initial is None:
-            self.progress.start("insert", total=None)
-            t0 = time.monotonic()
-            protocol.insert_particles(sim)
-            self.log(f"insert: {sim.n} particles placed in {time.monotonic() - t0:.2f} s")
-            if self._signal is not None:
-                raise KeyboardInterrupt
-            self.progress.start("settle", total=cfg.settle.max_time, note=COMPILING)
-            t0 = time.monotonic()
-
-            def on_settle(t, ke):
-                self.progress.update(t, t)
-                if self._signal is not None:
-                    raise KeyboardInterrupt  # no consistent state to checkpoint before shaking
-
-            t_settle = protocol.settle(sim, progress=on_settle)
-            self.log(f"settle: at rest after {t_settle:.4g} s simulated ({time.monotonic() - t0:.1f} s wall)")
+            self._prepare()
         else:
             s = self._initial
             sim.set_state(position=s.position, velocity=s.velocity, angular_velocity=s.angular_velocity,
@@ -390,6 +377,52 @@ class Run:
         self._build_operations(radius)
         self._events(0)
         self._checkpoint()
+
+    def _prepare(self) -> None:
+        """Insert and settle (docs/model.md, "Protocol"): in the run's Simulation, or, when
+        settle.xmu / settle.wall_xmu change the friction, in a Simulation of the settling config
+        whose final state (positions, velocities, spins, orientations) the run's one takes over."""
+        from ..engine import protocol
+        from ..engine.simulation import Simulation
+
+        cfg, sim = self.cfg, self.sim
+        settling = cfg.settling_config()
+        other = settling is not cfg
+        if other:
+            self.log(f"settle: with xmu = {settling.contact.xmu:g} / wall {settling.wall.xmu:g} (settle.xmu, "
+                     f"settle.wall_xmu), then shaking with xmu = {cfg.contact.xmu:g} / wall {cfg.wall.xmu:g}")
+            sim = Simulation(settling, extra_forces=self.user_code.hooks.extra_forces())
+        try:
+            self.progress.start("insert", total=None)
+            t0 = time.monotonic()
+            protocol.insert_particles(sim)
+            how = "in the whole box, overlaps relaxed" if cfg.settle.placement == "overlapping" else "without overlap"
+            self.log(f"insert: {sim.n} particles placed {how} in {time.monotonic() - t0:.2f} s")
+            if self._signal is not None:
+                raise KeyboardInterrupt
+            self.progress.start("settle", total=cfg.settle.time or cfg.settle.max_time, note=COMPILING)
+            t0 = time.monotonic()
+
+            def on_settle(t, ke):
+                self.progress.update(t, t)
+                if self._signal is not None:
+                    raise KeyboardInterrupt  # no consistent state to checkpoint before shaking
+
+            t_settle = protocol.settle(sim, progress=on_settle)
+            ke = protocol.kinetic_energy_ratio(sim)
+            if cfg.settle.time > 0:
+                self.log(f"settle: shaking starts after settle.time = {t_settle:.4g} s simulated, kinetic energy "
+                         f"{ke:.3g} m g d per particle ({time.monotonic() - t0:.1f} s wall)")
+            else:
+                self.log(f"settle: at rest after {t_settle:.4g} s simulated, kinetic energy {ke:.3g} m g d per "
+                         f"particle ({time.monotonic() - t0:.1f} s wall)")
+            if other:
+                s = sim.get_state()
+                self.sim.set_state(position=s["position"], velocity=s["velocity"], angular_velocity=s["angular_velocity"],
+                                   radius=s["radius"], orientation=s["orientation"])
+        finally:
+            if other:
+                sim.close()
 
     def _msd_layout(self, radius) -> dict:
         from .msd import MSDAccumulator
