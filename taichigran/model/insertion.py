@@ -114,11 +114,12 @@ def uniform_positions(radii: np.ndarray, lo, hi, rng: np.random.Generator) -> np
     return lo + radii[:, None] + span * rng.random((len(radii), 3))
 
 
-def overlapping_pairs(pos: np.ndarray, radii: np.ndarray):
-    """The pairs i < j whose spheres overlap: (i (P,), j (P,), unit normal n_ij (P,3) from j to
-    i, overlap r_i + r_j - |x_i - x_j| (P,) [m] > 0), found on a cell grid of edge 2 max(r)."""
+def overlapping_pairs(pos: np.ndarray, radii: np.ndarray, reach: float = 0.0):
+    """The pairs i < j whose surfaces are closer than ``reach`` [m] (0: the overlapping ones):
+    (i (P,), j (P,), unit normal n_ij (P,3) from j to i, overlap r_i + r_j - |x_i - x_j| (P,) [m],
+    > -reach), found on a cell grid of edge 2 max(r) + reach."""
     n = len(radii)
-    cell = 2.0 * radii.max()
+    cell = 2.0 * radii.max() + reach
     c = np.floor((pos - pos.min(axis=0)) / cell).astype(np.int64) + 1
     dims = c.max(axis=0) + 2
     key = (c[:, 2] * dims[1] + c[:, 1]) * dims[0] + c[:, 0]
@@ -142,13 +143,16 @@ def overlapping_pairs(pos: np.ndarray, radii: np.ndarray):
                 pj.append(j[keep])
     i = np.concatenate(pi) if pi else np.zeros(0, np.int64)
     j = np.concatenate(pj) if pj else np.zeros(0, np.int64)
+    normal, overlap = _pair_geometry(pos, radii, i, j)
+    near = overlap > -reach
+    return i[near], j[near], normal[near], overlap[near]
+
+
+def _pair_geometry(pos, radii, i, j):
+    """Unit normals (P,3) from j to i and overlaps (P,) [m] of the pairs (i, j)."""
     d = pos[i] - pos[j]
     dist = np.sqrt(np.sum(d * d, axis=1))
-    overlap = radii[i] + radii[j] - dist
-    hit = overlap > 0
-    i, j, d, dist, overlap = i[hit], j[hit], d[hit], dist[hit], overlap[hit]
-    normal = d / np.maximum(dist, 1e-300)[:, None]
-    return i, j, normal, overlap
+    return d / np.maximum(dist, 1e-300)[:, None], radii[i] + radii[j] - dist
 
 
 def relax_overlaps(pos: np.ndarray, radii: np.ndarray, lo, hi, tolerance: float = RELAXED_OVERLAP,
@@ -157,24 +161,31 @@ def relax_overlaps(pos: np.ndarray, radii: np.ndarray, lo, hi, tolerance: float 
     steepest descent on the overlap energy E = sum_pairs delta_ij^2 / 2 + sum_walls delta_iw^2 / 2:
     each step moves the two spheres of every overlapping pair apart along its normal by a quarter
     of its overlap each (an isolated overlap halves per step), and a sphere out of a wall by its
-    whole overlap, until the largest overlap is below ``tolerance`` times the
-    smallest diameter (LAMMPS users relax such a start with ``minimize`` on a soft pair style or
-    ``fix nve/limit``). Returns (relaxed centres (N,3), iterations). Raises InputError when it
-    does not converge (a packing too dense to relax: above random close packing)."""
+    whole overlap, until the largest overlap is below ``tolerance`` times the smallest diameter
+    (LAMMPS users relax such a start with ``minimize`` on a soft pair style or ``fix
+    nve/limit``). The candidate pairs are those within a margin of 0.2 d_min, found again when a
+    sphere has moved half the margin. Returns (relaxed centres (N,3), iterations). Raises
+    InputError when it does not converge (a packing too dense to relax: above random close
+    packing)."""
     lo, hi = np.asarray(lo, dtype=float), np.asarray(hi, dtype=float)
     x = np.array(pos, dtype=float)
-    limit = tolerance * 2.0 * float(radii.min())
+    n = len(radii)
+    d_min = 2.0 * float(radii.min())
+    limit, margin = tolerance * d_min, 0.2 * d_min
     r = radii[:, None]
+    built, i, j = None, None, None
+    worst = float("inf")
     for it in range(max_iterations):
-        i, j, normal, overlap = overlapping_pairs(x, radii)
+        if built is None or np.max(np.sum((x - built) ** 2, axis=1)) > (margin / 2) ** 2:
+            i, j, _, _ = overlapping_pairs(x, radii, reach=margin)
+            built = x.copy()
+        normal, overlap = _pair_geometry(x, radii, i, j)
         below, above = np.maximum(lo + r - x, 0.0), np.maximum(x + r - hi, 0.0)
         worst = max(float(overlap.max(initial=0.0)), float(below.max(initial=0.0)), float(above.max(initial=0.0)))
         if worst <= limit:
             return x, it
-        push = 0.25 * overlap[:, None] * normal
-        step = np.zeros_like(x)
-        np.add.at(step, i, push)
-        np.add.at(step, j, -push)
+        push = 0.25 * np.maximum(overlap, 0.0)[:, None] * normal
+        step = np.stack([np.bincount(i, push[:, k], n) - np.bincount(j, push[:, k], n) for k in range(3)], axis=1)
         x += step + below - above
     raise InputError(f"the overlapping placement did not relax in {max_iterations} steps (largest overlap "
                      f"{worst:.3g} m): the spheres fill too much of the box for a loose start")
