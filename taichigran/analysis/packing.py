@@ -78,20 +78,36 @@ def packing_fraction_surfaces(position, radius):
 
 
 def solid_volume_below(z, centers_z, radius) -> np.ndarray:
-    """Exact solid volume [m^3] of the spheres below each height ``z`` (B,) [m]:
-    sum_i pi [r_i^2 u - u^3/3]_{-r_i}^{clip(z - z_i, -r_i, r_i)}."""
+    """Exact solid volume [m^3] of the spheres below each height ``z`` (any shape) [m]:
+    sum_i pi [r_i^2 u - u^3/3]_{-r_i}^{clip(z - z_i, -r_i, r_i)}.
+
+    A sphere wholly below z adds its volume 4/3 pi r_i^3 (summed in the order of the spheres'
+    tops, a cumulative sum); only the spheres that z cuts (|z - z_i| < r_i, a few per height)
+    add a cap, so the cost is O(N log N + cuts) instead of O(N x heights)."""
     z = np.asarray(z, dtype=float)
-    zc = np.asarray(centers_z, dtype=float)
-    r = np.asarray(radius, dtype=float)
-    out = np.empty(z.shape)
+    zc = np.asarray(centers_z, dtype=float).reshape(-1)
+    r = np.broadcast_to(np.asarray(radius, dtype=float), zc.shape)
     flat = z.reshape(-1)
-    res = out.reshape(-1)
-    chunk = max(1, 4_000_000 // max(len(zc), 1))
-    for start in range(0, len(flat), chunk):
-        zz = flat[start : start + chunk, None]
-        u = np.clip(zz - zc[None, :], -r[None, :], r[None, :])
-        res[start : start + chunk] = (np.pi * (r**2 * u - u**3 / 3.0 + 2.0 / 3.0 * r**3)).sum(axis=1)
-    return out
+    # spheres wholly below: those whose top z_i + r_i <= z
+    top = zc + r
+    by_top = np.argsort(top, kind="stable")
+    whole = np.concatenate([[0.0], np.cumsum(4.0 / 3.0 * np.pi * r[by_top] ** 3)])
+    out = whole[np.searchsorted(top[by_top], flat, side="right")]
+    # spheres cut by a height: z_i - r_i < z < z_i + r_i
+    order = np.argsort(flat, kind="stable")
+    zs = flat[order]
+    first = np.searchsorted(zs, zc - r, side="right")
+    last = np.searchsorted(zs, top, side="left")
+    count = np.maximum(last - first, 0)
+    total = int(count.sum())
+    if total:
+        sphere = np.repeat(np.arange(len(zc)), count)
+        k = np.repeat(first, count) + (np.arange(total) - np.repeat(np.cumsum(count) - count, count))
+        u = zs[k] - zc[sphere]
+        rs = r[sphere]
+        cap = np.pi * (rs**2 * u - u**3 / 3.0 + 2.0 / 3.0 * rs**3)
+        out[order] += np.bincount(k, cap, minlength=len(zs))
+    return out.reshape(z.shape)
 
 
 def packing_fraction_in_region(position, radius, lower, upper) -> float:

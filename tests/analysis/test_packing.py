@@ -128,3 +128,19 @@ def test_core_ignores_side_wall_layers_that_lower_the_bulk():
     # a box too narrow for a core (less than 2 d left across) gives NaN
     narrow = PackingFraction().compute(simple_cubic(7, 7, m), R, box=Box([0, 0, 0], [7 * D, 7 * D, 2 * m * D]))
     assert np.isnan(narrow.core) and np.isfinite(narrow.bulk)
+
+
+def test_the_solid_volume_below_equals_the_dense_sum_over_every_sphere():
+    """The cumulative form (whole spheres by their tops, caps only where a height cuts a sphere)
+    against the plain sum of every sphere's clipped cap at every height."""
+    from taichigran.analysis.packing import solid_volume_below
+
+    rng = np.random.default_rng(0)
+    zc, r = rng.uniform(0, 3e-3, 3000), rng.uniform(60e-6, 80e-6, 3000)
+    z = np.concatenate([np.linspace(-1e-4, 3.2e-3, 97), zc[:5] + r[:5], zc[5:10] - r[5:10], zc[10:15]])
+    u = np.clip(z[:, None] - zc[None, :], -r[None, :], r[None, :])
+    dense = (np.pi * (r**2 * u - u**3 / 3.0 + 2.0 / 3.0 * r**3)).sum(axis=1)
+    got = solid_volume_below(z, zc, r)
+    np.testing.assert_allclose(got, dense, rtol=1e-12, atol=1e-14 * dense.max())
+    assert got[0] == 0.0 and got[96] == pytest.approx(np.sum(4 / 3 * np.pi * r**3), rel=1e-12)
+    assert solid_volume_below(z[:12].reshape(3, 4), zc, r).shape == (3, 4)
