@@ -65,7 +65,8 @@ def _draw(name, written, skipped, stem, results, ensembles, with_msd, lindemann,
                                mean=r.phi.mean, error=r.phi.error)
                    for r in results if r.phi is not None and len(r.phi.time) >= 2]
         if entries:
-            written["phi"] = fg.figure_packing_fraction(entries, stem("phi"), experiment=experiment.get("phi"))
+            written["phi"] = fg.figure_packing_fraction(entries, stem("phi"), experiment=experiment.get("phi"),
+                                                        definition=PHI_AXIS_DEFINITION)
         else:
             skipped["phi"] = "no packing-fraction time series with two or more points"
         profiles = _profiles(ensembles)

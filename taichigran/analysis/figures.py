@@ -144,24 +144,25 @@ DEFINITION_LABELS = {
 DEFINITION_STYLES = {"centers": "-", "surfaces": "--", "bulk": ":", "core": "-."}
 
 
-def figure_packing_fraction(groups, stem: str, experiment=None) -> list:
+def figure_packing_fraction(groups, stem: str, experiment=None, definition: str = "surfaces") -> list:
     """phi(t), mean over each ensemble with its uncertainty band.
 
-    groups: list of :class:`PhiEntry`. Panel (a): the paper's definition (centres'
-    bounding box), with the measured phi(t) (an :class:`~.experiment.ExperimentCurve`, black
-    points) when given; panel (b): every definition present for every ensemble."""
+    groups: list of :class:`PhiEntry`. Panel (a): ``definition`` (default the surfaces' bounding
+    box, the definition the paper's numbers imply; docs/reproduction.md), with the measured
+    phi(t) (an :class:`~.experiment.ExperimentCurve`, black points) when given; panel (b): every
+    definition present for every ensemble (the paper's literal centres' box among them)."""
     with style():
         fig = new_figure(DOUBLE, 2.7)
         ax_a, ax_b = fig.subplots(1, 2)
         for g in groups:
             _, color = family(g.index)
             t = np.asarray(g.time)
-            for ax, defs in ((ax_a, ("centers",)), (ax_b, tuple(DEFINITION_STYLES))):
+            for ax, defs in ((ax_a, (definition,)), (ax_b, tuple(DEFINITION_STYLES))):
                 for d in defs:
                     m = g.mean.get(d)
                     if m is None or not np.any(np.isfinite(m)):
                         continue
-                    label = g.label if (ax is ax_a or d == "centers") else None
+                    label = g.label if (ax is ax_a or d == definition) else None
                     if ax is ax_a and g.n_runs > 1:
                         label = f"{g.label} ({g.n_runs} runs)"
                     ax.plot(t, m, color=color, ls=DEFINITION_STYLES[d], label=label)
@@ -171,12 +172,12 @@ def figure_packing_fraction(groups, stem: str, experiment=None) -> list:
         for ax in (ax_a, ax_b):
             ax.set_xlabel(r"shaking time $t$ [s]")
             ax.set_ylabel(r"packing fraction $\phi$")
-        ax_a.set_title("(a) centres' bounding box (paper)", loc="left")
+        ax_a.set_title(f"(a) {DEFINITION_LABELS[definition]}", loc="left")
         ax_b.set_title("(b) all definitions", loc="left")
         if experiment is not None:
             _experiment_points(ax_a, experiment)
         legend(ax_a, loc="lower right")
-        if not ax_a.lines:  # e.g. a one-layer bed: the centres' box has no volume
+        if not ax_a.lines:  # e.g. a one-layer bed: the box has no volume
             ax_a.text(0.5, 0.5, "undefined (see summary.json)", transform=ax_a.transAxes, ha="center", color="0.4")
         from matplotlib.lines import Line2D
 
