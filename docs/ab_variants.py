@@ -43,6 +43,15 @@ def import_as(checkout: str, name: str, into: str):
     return importlib.import_module(name)
 
 
+def bench_module(name: str):
+    """The benchmark module of a checkout imported as ``name`` (``benchmark.speed``; ``bench`` in
+    checkouts before the benchmark package)."""
+    try:
+        return importlib.import_module(name + ".benchmark.speed")
+    except ModuleNotFoundError:
+        return importlib.import_module(name + ".bench")
+
+
 def main(argv=None) -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("checkouts", nargs="+", help="repository checkouts; the first is the reference")
@@ -57,7 +66,7 @@ def main(argv=None) -> None:
     names = [f"variant{k}" for k in range(len(args.checkouts))]
     for checkout, name in zip(args.checkouts, names):
         import_as(checkout, name, workdir)
-    bench0 = importlib.import_module(names[0] + ".bench")
+    bench0 = bench_module(names[0])
     packing = bench0.ordered(bench0.packing_for(args.n, args.n, "cpu", 0, print), "shuffled")
     box = packing["box"]
     sims = []
@@ -65,7 +74,7 @@ def main(argv=None) -> None:
         if k:  # Taichi is initialized once, by the first variant
             importlib.import_module(name + ".engine.runtime")._current = \
                 importlib.import_module(names[0] + ".engine.runtime")._current
-        bench = importlib.import_module(name + ".bench")
+        bench = bench_module(name)
         simulation = importlib.import_module(name + ".engine.simulation")
         cfg = bench.bench_config(len(packing["radius"]), float(box[0]), float(box[2]), args.xmu, arch="cpu", threads=0)
         sim = simulation.Simulation(cfg)

@@ -13,7 +13,8 @@ import time
 
 import numpy as np
 
-from taichigran import Simulation, bench
+from taichigran import Simulation
+from taichigran.benchmark import speed as bench
 from taichigran.engine.ordering import engine_order
 from taichigran.engine.runtime import init_taichi
 

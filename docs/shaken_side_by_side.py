@@ -5,7 +5,7 @@
 `taichigran bench --shaken 1` times the shaken bed once per round, a few seconds after the start,
 so on a noisy host its median of three rounds scatters by 10 %. Here three engines live in one
 process: the bench's packing (shuffled, then in the engine's order) at its start, the same bed
-after the bench's 1 s of shaking (:func:`taichigran.bench.shaken_checkpoint`, cached) with its
+after the bench's 1 s of shaking (:func:`taichigran.benchmark.speed.shaken_checkpoint`, cached) with its
 rows as the shaking left them, and that bed with its rows sorted afresh. Each round restores every
 engine's own state and times the bench's window (500 steps after 100 of warm-up), the engines in
 alternating order; the per-round ratios to the start resolve a few per cent. What it measured is
@@ -16,7 +16,7 @@ import argparse
 import statistics
 import time
 
-from taichigran import bench
+from taichigran.benchmark import speed as bench
 from taichigran.engine.simulation import Simulation
 
 KINDS = ("start", "as the shaking left the rows", "rows sorted afresh")

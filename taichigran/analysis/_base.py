@@ -10,7 +10,7 @@ import functools
 
 import numpy as np
 
-from ..errors import InputError
+from ..model.arrays import as_array  # noqa: F401 (the analysis classes' input check)
 
 
 class NotComputedError(AttributeError):
@@ -50,22 +50,6 @@ def result(func):
         return value
 
     return property(getter, doc=func.__doc__)
-
-
-def as_array(name: str, value, ndim: int | tuple = None, last: int | None = None, dtype=float) -> np.ndarray:
-    """``value`` as a numpy array, checked: ``ndim`` (an int or a tuple of allowed values) and
-    the size of the last axis; InputError with a one-line message naming ``name`` otherwise."""
-    try:
-        arr = np.asarray(value, dtype=dtype)
-    except (TypeError, ValueError):
-        raise InputError(f"{name} must be a numeric array") from None
-    if ndim is not None:
-        allowed = (ndim,) if isinstance(ndim, int) else tuple(ndim)
-        if arr.ndim not in allowed:
-            raise InputError(f"{name} must have {' or '.join(map(str, allowed))} dimensions, got shape {arr.shape}")
-    if last is not None and (arr.ndim == 0 or arr.shape[-1] != last):
-        raise InputError(f"{name} must have {last} components on its last axis, got shape {arr.shape}")
-    return arr
 
 
 def new_axes(ax=None, **subplot_kw):

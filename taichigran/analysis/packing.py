@@ -1,18 +1,9 @@
-"""Packing fraction, four definitions (MODEL.md section 6), and the z-profile of the solid fraction.
+"""Packing fraction, four definitions, and the z-profile of the solid fraction, as analysis
+classes (parameters to ``__init__``, data to ``compute``, results as properties, plots).
 
-- ``centers``: the paper's, solid volume over the volume of the bounding box of the centres;
-- ``surfaces``: the same box grown by each particle's radius (bounding box of the surfaces);
-- ``bulk``: the plateau of the z-profile of the local solid fraction, boundary layers excluded
-  at the floor and the free surface (the side walls' layers are inside its cross-section);
-- ``core``: the solid fraction of a central region away from all boundaries, the bulk's z range
-  and the container's x-y section shrunk by the same boundary layer at each side wall; the
-  spheres are counted by their centres (sum of the volumes of the spheres whose centre lies in
-  the region over the region's volume: unbiased for a homogeneous packing, exact for a lattice
-  whose cells tile the region). The one definition that does not depend on the box size.
-
-The profile is exact: each sphere contributes its intersection volume with each z-slab,
-V = pi [r^2 u - u^3/3] between u1 = clip(z_lo - z_c, -r, r) and u2 = clip(z_hi - z_c, -r, r),
-divided by the slab volume (cross-section area times the bin width).
+The formulas, and what each definition means, are in :mod:`taichigran.model.packing` (the run
+records them with the same code, so that a run and a later analysis of its frames agree to the
+last bit); its functions are re-exported here.
 """
 
 from __future__ import annotations
@@ -20,91 +11,17 @@ from __future__ import annotations
 import numpy as np
 
 from ..errors import InputError
-from ..model.box import Box
-from ._base import Compute, as_array, new_axes, result
+from ..model.packing import (
+    UNDEFINED_REASONS, frames_and_radius, packing_fraction_centers, packing_fraction_in_region,
+    packing_fraction_surfaces, packing_fractions, solid_fraction_profile, solid_volume_below,
+)
+from ..model.spheres import sphere_volume
+from ._base import Compute, new_axes, result
 
-
-def sphere_volume(radius) -> np.ndarray:
-    """4/3 pi r^3 [m^3] of each radius [m]."""
-    return 4.0 / 3.0 * np.pi * np.asarray(radius, dtype=float) ** 3
-
-
-def _frames_and_radius(position, radius):
-    pos = as_array("position", position, ndim=(2, 3), last=3)
-    single = pos.ndim == 2
-    if single:
-        pos = pos[None]
-    r = as_array("radius", radius, ndim=(0, 1))
-    r = np.broadcast_to(r, pos.shape[1:2]).astype(float)
-    if pos.shape[1] == 0:
-        raise InputError("packing fraction of an empty set of particles")
-    return pos, r, single
-
-
-#: why a packing fraction is NaN, by definition (the centres' box of a bed one layer deep, or of
-#: a single sphere, has no volume; a bed without a bulk has no plateau)
-UNDEFINED_REASONS = {
-    "centers": "the centres' bounding box has no volume (the centres lie in one plane: a one-layer bed)",
-    "surfaces": "the surfaces' bounding box has no volume",
-    "bulk": "the solid-fraction profile has no bulk plateau (a bed too shallow)",
-    "core": "no central region away from the walls, floor and free surface (a box or bed too small)",
-}
-
-
-def _solid_over_box(solid: float, extent) -> np.ndarray:
-    """solid volume / prod(extent) per frame; NaN where the box has no volume
-    (:data:`UNDEFINED_REASONS`)."""
-    volume = np.prod(extent, axis=1)
-    return np.divide(solid, volume, out=np.full(volume.shape, np.nan), where=volume > 0)
-
-
-def packing_fraction_centers(position, radius):
-    """The paper's packing fraction: sum of sphere volumes over the volume of the bounding box
-    of the centres. position (N,3) or (T,N,3) [m]; radius (N,) or scalar [m]. Returns a float or (T,);
-    NaN where the centres' box has no volume (``UNDEFINED_REASONS["centers"]``)."""
-    pos, r, single = _frames_and_radius(position, radius)
-    phi = _solid_over_box(sphere_volume(r).sum(), pos.max(axis=1) - pos.min(axis=1))
-    return float(phi[0]) if single else phi
-
-
-def packing_fraction_surfaces(position, radius):
-    """Sum of sphere volumes over the volume of the bounding box of the sphere surfaces
-    (min(x - r) .. max(x + r) on each axis). Same shapes as :func:`packing_fraction_centers`."""
-    pos, r, single = _frames_and_radius(position, radius)
-    lo = (pos - r[None, :, None]).min(axis=1)
-    hi = (pos + r[None, :, None]).max(axis=1)
-    phi = _solid_over_box(sphere_volume(r).sum(), hi - lo)
-    return float(phi[0]) if single else phi
-
-
-def solid_volume_below(z, centers_z, radius) -> np.ndarray:
-    """Exact solid volume [m^3] of the spheres below each height ``z`` (B,) [m]:
-    sum_i pi [r_i^2 u - u^3/3]_{-r_i}^{clip(z - z_i, -r_i, r_i)}."""
-    z = np.asarray(z, dtype=float)
-    zc = np.asarray(centers_z, dtype=float)
-    r = np.asarray(radius, dtype=float)
-    out = np.empty(z.shape)
-    flat = z.reshape(-1)
-    res = out.reshape(-1)
-    chunk = max(1, 4_000_000 // max(len(zc), 1))
-    for start in range(0, len(flat), chunk):
-        zz = flat[start : start + chunk, None]
-        u = np.clip(zz - zc[None, :], -r[None, :], r[None, :])
-        res[start : start + chunk] = (np.pi * (r**2 * u - u**3 / 3.0 + 2.0 / 3.0 * r**3)).sum(axis=1)
-    return out
-
-
-def packing_fraction_in_region(position, radius, lower, upper) -> float:
-    """Solid fraction of the region lower..upper (3,) [m], spheres counted by their centres:
-    sum of 4/3 pi r_i^3 over the centres inside, over the region's volume. position (N,3) [m],
-    radius (N,) or scalar [m]. NaN for a region without volume."""
-    pos, r, _ = _frames_and_radius(position, radius)
-    lo, hi = np.asarray(lower, float), np.asarray(upper, float)
-    volume = float(np.prod(hi - lo))
-    if not (np.all(hi > lo) and volume > 0):
-        return float("nan")
-    inside = np.all((pos[0] >= lo) & (pos[0] < hi), axis=1)
-    return float(sphere_volume(r[inside]).sum() / volume)
+__all__ = [
+    "UNDEFINED_REASONS", "PackingFraction", "SolidFractionProfile", "packing_fraction_centers",
+    "packing_fraction_in_region", "packing_fraction_surfaces", "solid_volume_below", "sphere_volume",
+]
 
 
 class SolidFractionProfile(Compute):
@@ -132,38 +49,19 @@ class SolidFractionProfile(Compute):
         """position (N,3) [m]; radius (N,) [m]; box: the container, a
         :class:`~taichigran.model.box.Box` of corners (3,) [m] (its x-y cross-section is the slab
         area; default the bounding box of the surfaces)."""
-        pos, r, single = _frames_and_radius(position, radius)
-        if not single:
-            raise InputError("SolidFractionProfile.compute takes one frame: position of shape (N,3)")
-        pos = pos[0]
-        lo_s = (pos - r[:, None]).min(axis=0)
-        hi_s = (pos + r[:, None]).max(axis=0)
-        lo = lo_s if box is None else box.lower
-        hi = hi_s if box is None else box.upper
-        self._area = float((hi[0] - lo[0]) * (hi[1] - lo[1]))
-        if not self._area > 0:
-            raise InputError("the cross-section of the container is empty")
-        if self.z_range is not None:
-            z0, z1 = map(float, self.z_range)
-        else:
-            z0 = float(lo[2])
-            z1 = float(hi_s[2])
-        width = self.bin_width if self.bin_width is not None else 0.2 * float(np.mean(r))
-        nbins = max(1, int(np.ceil((z1 - z0) / width - 1e-9)))
-        self._edges = z0 + width * np.arange(nbins + 1)
-        self._z = pos[:, 2].copy()
-        self._r = r.copy()
-        below = solid_volume_below(self._edges, self._z, self._r)
-        self._fraction = np.diff(below) / (self._area * width)
-        self._diameter = 2.0 * float(np.mean(r))
+        return self._from_model(solid_fraction_profile(position, radius, box, self.bin_width, self.z_range))
+
+    def _from_model(self, p):
+        """This profile holding the model's :class:`~taichigran.model.packing.Profile` ``p``."""
+        self._area, self._edges, self._z, self._r = p.area, p.edges, p.z, p.radius
+        self._fraction, self._diameter, self._model = p.fraction, p.diameter, p
         return self._mark_computed()
 
     def solid_volume_between(self, z_lo: float, z_hi: float) -> float:
         """Exact solid volume [m^3] between two heights [m] (needs ``compute``)."""
         if not self._computed:
             raise InputError("call compute() first")
-        v = solid_volume_below(np.array([z_lo, z_hi]), self._z, self._r)
-        return float(v[1] - v[0])
+        return self._model.solid_volume_between(z_lo, z_hi)
 
     @result
     def bin_edges(self) -> np.ndarray:
@@ -238,38 +136,14 @@ class PackingFraction(Compute):
         """position (N,3) or (T,N,3) [m]; radius (N,) [m]; box: the container, a
         :class:`~taichigran.model.box.Box` of corners (3,) or (T,3) [m] (x-y cross-section and
         floor height for the profile)."""
-        pos, r, single = _frames_and_radius(position, radius)
-        t = pos.shape[0]
-        if box is not None and box.lower.ndim == 1:
-            box = Box(np.broadcast_to(box.lower, (t, 3)), np.broadcast_to(box.upper, (t, 3)))
+        _, _, single = frames_and_radius(position, radius)
+        pfs = packing_fractions(position, radius, box, self.boundary_layer, self.bin_width)
         self._single = single
-        self._centers = packing_fraction_centers(pos, r)
-        self._surfaces = packing_fraction_surfaces(pos, r)
-        bulk = np.empty(t)
-        err = np.empty(t)
-        core = np.empty(t)
-        ranges = np.empty((t, 2))
-        profile = None
-        for k in range(t):
-            profile = SolidFractionProfile(self.bin_width).compute(pos[k], r, None if box is None else box[k])
-            bulk[k], err[k], ranges[k] = _plateau(profile, self.boundary_layer)
-            core[k] = self._core(pos[k], r, None if box is None else box[k], ranges[k], profile.diameter)
-        self._bulk, self._bulk_error, self._ranges, self._profile = bulk, err, ranges, profile
-        self._core_values = core
+        self._centers, self._surfaces = pfs.centers, pfs.surfaces
+        self._bulk, self._bulk_error, self._ranges = pfs.bulk, pfs.bulk_error, pfs.bulk_range
+        self._core_values = pfs.core
+        self._profile = SolidFractionProfile(self.bin_width)._from_model(pfs.profile)
         return self._mark_computed()
-
-    def _core(self, pos, r, box, z_range, diameter) -> float:
-        """The core solid fraction of one frame (see the class docstring)."""
-        if not np.all(np.isfinite(z_range)):
-            return float("nan")
-        lo_xy = (pos[:, :2] - r[:, None]).min(axis=0) if box is None else np.asarray(box.lower, float)[:2]
-        hi_xy = (pos[:, :2] + r[:, None]).max(axis=0) if box is None else np.asarray(box.upper, float)[:2]
-        margin = self.boundary_layer * diameter
-        lo = np.array([lo_xy[0] + margin, lo_xy[1] + margin, z_range[0]])
-        hi = np.array([hi_xy[0] - margin, hi_xy[1] - margin, z_range[1]])
-        if np.any(hi[:2] - lo[:2] < 2 * diameter):
-            return float("nan")
-        return packing_fraction_in_region(pos, r, lo, hi)
 
     def _out(self, arr):
         return float(arr[0]) if self._single else arr
@@ -314,38 +188,3 @@ class PackingFraction(Compute):
         """The last frame's profile with its plateau."""
         z = self._ranges[-1]
         return self._profile.plot(ax, plateau=(z[0], z[1], self._bulk[-1]))
-
-
-def _plateau(profile: SolidFractionProfile, boundary_layer: float):
-    """(phi_bulk, its standard error, (z1, z2)) of one profile."""
-    d = profile.diameter
-    edges = profile.bin_edges
-    width = edges[1] - edges[0]
-    phi = profile.solid_fraction
-    k = max(1, int(round(d / width)))
-    smooth = np.convolve(phi, np.ones(k) / k, mode="same")
-    nan = (np.nan, np.nan, (np.nan, np.nan))
-    if not np.any(smooth > 0):
-        return nan
-    dense = smooth > 0.5 * smooth.max()
-    level = float(np.median(smooth[dense]))
-    above = np.nonzero(smooth >= 0.5 * level)[0]
-    floor = edges[0]
-    surface = edges[above[-1] + 1]
-    z1, z2 = floor + boundary_layer * d, surface - boundary_layer * d
-    if z2 - z1 < 2 * d:
-        z1, z2 = floor + 0.25 * (surface - floor), surface - 0.25 * (surface - floor)
-    if not z2 > z1:
-        return nan
-    volume = profile.solid_volume_between(z1, z2)
-    bulk = volume / (profile.area * (z2 - z1))
-    # layer-to-layer scatter: slabs one diameter thick inside the plateau
-    n_layers = int((z2 - z1) // d)
-    if n_layers >= 2:
-        cuts = z1 + d * np.arange(n_layers + 1)
-        below = solid_volume_below(cuts, profile._z, profile._r)
-        layers = np.diff(below) / (profile.area * d)
-        err = float(np.std(layers, ddof=1) / np.sqrt(n_layers))
-    else:
-        err = np.nan
-    return bulk, err, (z1, z2)

@@ -72,7 +72,7 @@ def analyze(run_dirs, out_dir=None, figures="all", msd_lag: float = 0.1, fit_win
     files, :mod:`.experiment`) drawn on Figs. 1 and 3, with MSD_sim/MSD_exp and rMSD/MSD_exp at
     the experiment's lags in each group's "experiment"; track: ``track(items, description)``
     iterates over the runs read, the ensembles summarized and the figures drawn, showing the
-    progress (such as :func:`taichigran.run.progress.track`; default plain iteration)."""
+    progress (such as :func:`taichigran.ui.track`; default plain iteration)."""
     if isinstance(run_dirs, (str, os.PathLike, DumpRun)):
         run_dirs = [run_dirs]
     run_dirs = [p if isinstance(p, DumpRun) else os.fspath(p) for p in run_dirs]

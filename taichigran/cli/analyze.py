@@ -65,7 +65,7 @@ def dws_parameters(args) -> dict:
 
 
 def run(args) -> int:
-    from ..run.progress import track
+    from ..ui import track
     from ..sweep.analysis import expand_run_dirs
 
     paths = expand_run_dirs(args.run_dirs)
@@ -122,7 +122,7 @@ def analyze_and_report(run_dirs, quiet: bool = False, **options) -> int:
     where absent)."""
     from ..analysis.report import analyze
     from ..io.run_files import check_run_directory
-    from ..run.progress import track
+    from ..ui import track
 
     for path in run_dirs:
         if isinstance(path, str):

@@ -1,4 +1,4 @@
-"""``taichigran bench``: the options, tables and JSON of :mod:`taichigran.bench` (which measures)."""
+"""``taichigran bench``: the options, tables and JSON of :mod:`taichigran.benchmark.speed` (which measures)."""
 
 from __future__ import annotations
 
@@ -14,7 +14,7 @@ HELP = "engine throughput on a settled, shaken box (optionally against LAMMPS)"
 
 
 def add_arguments(p) -> None:
-    from .. import bench
+    from ..benchmark import speed as bench
 
     p.description = bench.__doc__
     p.formatter_class = argparse.RawDescriptionHelpFormatter
@@ -57,8 +57,8 @@ def run(args) -> int:
     from rich.console import Console
     from rich.table import Table
 
-    from .. import bench
-    from ..run.progress import Progress
+    from ..benchmark import speed as bench
+    from ..ui import Progress
 
     console = Console(width=max(120, Console().width))
     xmus = _parse_list(args.xmu, float, "xmu")

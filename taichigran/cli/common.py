@@ -43,11 +43,3 @@ def quiet_taichi(quiet: bool) -> None:
     line at initialization cannot be switched off without hiding stdout from it)."""
     if quiet:
         os.environ.setdefault("ENABLE_TAICHI_HEADER_PRINT", "False")
-
-
-def format_bytes(b: float) -> str:
-    for unit in ("B", "kB", "MB", "GB", "TB"):
-        if b < 1000 or unit == "TB":
-            return f"{b:.0f} {unit}" if unit == "B" else f"{b:.1f} {unit}"
-        b /= 1000.0
-    return ""

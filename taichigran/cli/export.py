@@ -42,7 +42,7 @@ def run(args) -> int:
     from ..io.export import FORMATS, export_trajectory
     from ..io.h5md import TrajectoryReader
     from ..io.run_files import check_run_directory
-    from ..run.progress import track
+    from ..ui import track
 
     check_run_directory(args.run)
     with TrajectoryReader(args.run) as tr:

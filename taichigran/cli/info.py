@@ -3,8 +3,8 @@
 from __future__ import annotations
 
 from ..errors import ExitCode
-from ..run.progress import format_seconds
-from .common import add_set_option, format_bytes, load_preset_with_overrides
+from ..ui import format_bytes, format_seconds
+from .common import add_set_option, load_preset_with_overrides
 
 NAME = "info"
 HELP = "resolved config, stability limit, steps, memory and cost of a preset"

@@ -3,7 +3,7 @@
 from __future__ import annotations
 
 from ..errors import ExitCode, InputError
-from ..run.progress import format_seconds
+from ..ui import format_seconds
 
 NAME = "presets"
 HELP = "list the bundled presets with N, simulated and estimated wall time"

@@ -141,7 +141,7 @@ def _write_png(path: str, image) -> None:
 
 
 def _consume(images, total: int, progress: bool) -> None:
-    from ..run.progress import track
+    from ..ui import track
 
     for _ in track(images, "rendering", total=total, quiet=not progress):
         pass

@@ -58,10 +58,10 @@ def _check(args) -> None:
 def run(args) -> int:
     """``taichigran sweep`` from parsed arguments; returns the exit code."""
     _check(args)
-    from ..sweep import layout, progress
+    from ..sweep import layout, status
 
     if args.status:
-        return progress.print_status(args.status)
+        return status.print_status(args.status)
     try:
         import distributed  # noqa: F401
     except ImportError:
@@ -95,7 +95,7 @@ def run(args) -> int:
                       + (f", run.threads = {threads} per member" if threads else "")
                       + (f"; dashboard {info.dashboard}" if info.dashboard else ""), file=sys.stderr)
                 record = layout.read_record(sweep.out_dir)
-                with progress.LiveView(record, info.slots, info.dashboard) as view:
+                with status.LiveView(record, info.slots, info.dashboard) as view:
                     futures = execute.submit(sweep, states, info.client, info.resources)
                     execute.collect(sweep, futures, outcome, on_result=view.member_ended, on_tick=view.tick)
         except KeyboardInterrupt:

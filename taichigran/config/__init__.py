@@ -17,11 +17,11 @@ taichigran above :mod:`taichigran.model`):
 - :mod:`.writer`: a config as TOML tables and text;
 - :mod:`.document`: :class:`Config` (the sections together, derived quantities, ``replace``)
   and :func:`config_from_toml`, the one parser of every stored config;
-- :mod:`.code_paths`: the paths of user code a preset names, made absolute;
+- :mod:`.code`: the user code a preset names ("module:name"): looked up, made absolute, loaded;
 - :mod:`.presets`: the bundled presets, :func:`load_preset`, sweep files told apart.
 """
 
-from .code_paths import with_absolute_code_paths
+from .code import with_absolute_code_paths
 from .document import Config, config_from_toml, from_dict
 from .parsing import parse_override
 from .presets import (

@@ -4,7 +4,6 @@ tables) and :func:`config_from_toml` (TOML text, the one parser of every stored 
 
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -15,6 +14,7 @@ except ModuleNotFoundError:  # Python 3.10
 
 from ..errors import InputError
 from ..model.shaking import KIND_KEYS
+from ..model.spheres import sphere_mass
 from .parsing import override_hook, section_objects, split_key
 from .sections import (
     ALIASES, COMMON_SHAKING_KEYS, DEFAULT_SKIN, Box, Contact, Gravity, Initial, Neighbor, Output, Particles, Run, Settle,
@@ -49,7 +49,7 @@ class Config:
     @property
     def particle_mass(self) -> float:
         """Mass [kg] of a sphere of the mean diameter."""
-        return self.particles.density * math.pi * self.particles.diameter**3 / 6.0
+        return sphere_mass(0.5 * self.particles.diameter, self.particles.density)
 
     @property
     def skin(self) -> float:

@@ -13,7 +13,7 @@ except ModuleNotFoundError:  # Python 3.10
     import tomli as tomllib
 
 from ..errors import InputError
-from .code_paths import with_absolute_code_paths
+from .code import with_absolute_code_paths
 from .document import Config, config_from_toml
 
 

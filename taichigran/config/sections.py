@@ -13,6 +13,7 @@ import dataclasses
 import math
 from dataclasses import dataclass, field
 
+from ..model.packing import DEFINITIONS
 from ..model.shaking import law as shaking_law
 
 #: default Verlet skin [particle diameters] (neighbor.skin = 0); measured fastest for the paper's beds
@@ -222,7 +223,7 @@ class Initial:
     never reaches it, is refused); 0: the last state. at_packing_fraction_rise > 0 instead: the
     threshold is the first shaking frame's packing fraction plus this rise (robust to the
     seed-to-seed scatter of the settled bed). packing_definition: the definition of that packing
-    fraction (centers: the paper's, surfaces, bulk, core; see :mod:`taichigran.analysis.packing`)."""
+    fraction (centers: the paper's, surfaces, bulk, core; see :mod:`taichigran.model.packing`)."""
 
     source: str = ""
     at_packing_fraction: float = 0.0
@@ -293,6 +294,6 @@ ARCHS = ("cpu", "gpu", "cuda", "vulkan", "metal", "opengl")  # Taichi's backends
 #: be CUDA): the engine computes in f64, and Taichi's vulkan, metal and opengl backends do not
 #: compile its 64-bit sin and cos (vulkan), or any f64 (metal)
 ENGINE_ARCHS = ("cpu", "cuda", "gpu")
-#: the packing-fraction definitions (taichigran.analysis.packing), for initial.packing_definition
-PACKING_DEFINITIONS = ("centers", "surfaces", "bulk", "core")
+#: the packing-fraction definitions (:mod:`taichigran.model.packing`), for initial.packing_definition
+PACKING_DEFINITIONS = DEFINITIONS
 

@@ -16,7 +16,7 @@ import numpy as np
 import taichi as ti
 
 from ..errors import InputError
-from ..scripting import load
+from ..config.code import load
 
 vec3 = ti.types.vector(3, ti.f64)
 

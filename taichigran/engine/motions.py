@@ -13,7 +13,7 @@ import taichi as ti
 
 from ..errors import InputError
 from ..model import shaking
-from ..scripting import load
+from ..config.code import load
 from .container import ContainerMotion
 
 

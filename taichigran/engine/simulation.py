@@ -33,7 +33,6 @@ User code enters the step in four ways:
 * ``gravity=``: a :class:`~taichigran.engine.gravity.GravitySchedule` (default: cfg.gravity's).
 """
 
-import math
 import os
 import warnings
 
@@ -45,6 +44,7 @@ from ..errors import InputError, SimulationError
 from ..model import insertion, stability
 from ..model.sizing import list_capacity
 from ..model.shaking import KIND_KEYS
+from ..model.spheres import sphere_mass
 from . import checkpoint, neighbors, pool, protocol
 from .container import ContainerMotion
 from .contacts import ContactLaw
@@ -101,7 +101,7 @@ class Simulation:
         self.dt = cfg.run.dt
         self._rng = np.random.default_rng(cfg.run.seed)  # the sizes, then the insertion
         radii = insertion.draw_radii(cfg, self._rng)
-        masses = cfg.particles.density * 4.0 / 3.0 * math.pi * radii**3
+        masses = sphere_mass(radii, cfg.particles.density)
         stability.check_time_step(cfg, m_min=float(masses.min()))
         self.device = init_taichi(cfg.run.arch, cfg.run.threads)
         if self.device["backend"] in NO_ENGINE_BACKENDS:
@@ -398,7 +398,7 @@ class Simulation:
             if np.any(given["radius"] <= 0):
                 raise InputError("set_state: radii must be positive")
             if "mass" not in given:
-                given["mass"] = self.cfg.particles.density * 4.0 / 3.0 * math.pi * given["radius"] ** 3
+                given["mass"] = sphere_mass(given["radius"], self.cfg.particles.density)
         if "mass" in given:
             if np.any(given["mass"] <= 0):
                 raise InputError("set_state: masses must be positive")

@@ -56,7 +56,7 @@ def export_trajectory(tr, indices, out: str, fmt: str, track=None) -> int:
     (one of :data:`FORMATS`), atomically (a temporary file renamed into place). Returns the
     number of frames written; InputError for an unknown format or an unwritable file.
     track: ``track(items, description)`` iterates over the frame indices as they are written
-    (such as :func:`taichigran.run.progress.track`; default plain iteration)."""
+    (such as :func:`taichigran.ui.track`; default plain iteration)."""
     write = writer(fmt)
     frames = list(indices)
     folder = os.path.dirname(os.path.abspath(out))

@@ -2,12 +2,12 @@
 
 from __future__ import annotations
 
-import math
 from typing import TYPE_CHECKING
 
 import numpy as np
 
 from ..errors import InputError
+from .spheres import sphere_volume
 
 if TYPE_CHECKING:  # model/ is below config/: the type only, for the reader
     from ..config import Config
@@ -38,7 +38,7 @@ def insertion_height(cfg: Config, radii: np.ndarray) -> float:
     if cfg.box.insertion_height > 0:
         return cfg.box.insertion_height
     lx, ly, lz = cfg.box.size
-    solid = float(np.sum(4.0 / 3.0 * math.pi * radii**3))
+    solid = float(np.sum(sphere_volume(radii)))
     return max(lz, solid / (INSERTION_FRACTION * lx * ly) + 2 * radii.max())
 
 

@@ -14,6 +14,7 @@ import math
 from typing import TYPE_CHECKING
 
 from ..errors import InputError
+from .spheres import sphere_mass
 
 if TYPE_CHECKING:  # model/ is below config/: the type only, for the reader
     from ..config import Config
@@ -38,7 +39,7 @@ def spring_limits(cfg: Config, m_min: float | None = None) -> dict[str, float]:
     """Largest stable dt [s] for each active spring, keyed by name."""
     if m_min is None:
         d_min = diameter_range(cfg)[0]
-        m_min = cfg.particles.density * math.pi * d_min**3 / 6.0
+        m_min = sphere_mass(0.5 * d_min, cfg.particles.density)
     c, w = cfg.contact, cfg.wall
     gt_pair = c.gamma_t if c.dampflag else 0.0
     gt_wall = w.gamma_t if c.dampflag else 0.0

@@ -64,7 +64,7 @@ class Trajectory:
         f = self._reader.frame(index)
         phi = self._observable_at("packing_fraction_centers", f.step)
         if not np.isfinite(phi):
-            from ..analysis.packing import packing_fraction_centers
+            from ..model.packing import packing_fraction_centers
 
             phi = packing_fraction_centers(f.position, self._reader.radius)
         cv = self._observable_at("container_velocity", f.step)

@@ -25,6 +25,7 @@ import weakref
 
 import numpy as np
 
+from ..io.cache import cache_dir
 from .camera import Camera
 from .scene import Scene
 
@@ -103,14 +104,13 @@ def _fingerprint(arch: str) -> str:
 
 
 def _cache_file() -> str:
-    base = os.environ.get("XDG_CACHE_HOME") or os.path.expanduser("~/.cache")
-    return os.path.join(base, "taichigran", "vulkan-probe.json")
+    return os.path.join(cache_dir(), "vulkan-probe.json")
 
 
 def vulkan_available(arch: str = "cpu", refresh: bool = False, timeout: float = 120.0) -> tuple[bool, str]:
     """(True, "") when a GGUI off-screen window can be created with Taichi arch ``arch``, else
     (False, reason). Asked once in a subprocess, then remembered (in this process and in
-    ~/.cache/taichigran/vulkan-probe.json, keyed by the installed Vulkan drivers)."""
+    vulkan-probe.json of :func:`taichigran.io.cache.cache_dir`, keyed by the installed Vulkan drivers)."""
     key = _fingerprint(arch)
     if not refresh and key in _probe_memo:
         return _probe_memo[key]

@@ -7,7 +7,7 @@ import os
 import numpy as np
 
 from ..errors import InputError
-from ..run.progress import progress_bar
+from ..ui import progress_bar
 
 VIDEO_SUFFIXES = (".mp4", ".mkv", ".mov", ".avi", ".webm", ".gif")
 
@@ -23,7 +23,7 @@ def check_video_path(path: str) -> str:
 def write_video(path: str, images, fps: float = 10.0, total: int | None = None, progress: bool = True,
                 description: str = "rendering") -> int:
     """Write the (H,W,3) uint8 images of the iterable ``images`` to ``path`` at ``fps`` frames per
-    second, with a progress bar over ``total`` frames (:func:`~taichigran.run.progress.progress_bar`:
+    second, with a progress bar over ``total`` frames (:func:`~taichigran.ui.progress_bar`:
     none when ``progress`` is False or stderr is not a terminal); returns the number of frames written.
     MP4 and the other ffmpeg formats need an even width and height (H.264, yuv420p)."""
     suffix = check_video_path(path)

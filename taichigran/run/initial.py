@@ -4,7 +4,7 @@ The source is a run directory (its ``trajectory.h5``), a trajectory file, a chec
 a LAMMPS data or dump file (:mod:`taichigran.run.initial_lammps`).
 ``initial.at_packing_fraction`` > 0 picks the frame reached by densification: the first stored
 frame after shaking started (shaking time t >= 0) at which the packing fraction, in the definition
-``initial.packing_definition`` (computed from the stored positions, :mod:`taichigran.analysis.packing`),
+``initial.packing_definition`` (computed from the stored positions, :mod:`taichigran.model.packing`),
 crosses the threshold from below (:func:`first_crossing`); with ``initial.at_packing_fraction_rise``
 the threshold is the first shaking frame's packing fraction plus that rise (a trajectory only). A source whose first shaking frame is
 already at or above the threshold (a settled bed that reads dense: nothing was densified), or that
@@ -29,9 +29,10 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from ..config import PACKING_DEFINITIONS, Config
+from ..config import Config
 from ..errors import InputError
 from ..model import shaking
+from .densification import first_crossing, frame_packing_fractions
 
 
 #: the record of the chosen source state, in the new run directory
@@ -54,40 +55,6 @@ class InitialState:
     source_time: float
     packing_fraction: float
     record: dict = field(default_factory=dict)
-
-
-def frame_packing_fractions(position, radius, box=None) -> dict:
-    """definition -> (T,) packing fractions of frames: position (T,N,3) [m], radius (N,) [m],
-    box the containers (a :class:`~taichigran.model.box.Box` of (T,3) corners, or None)."""
-    from ..analysis.packing import PackingFraction
-
-    pf = PackingFraction().compute(position, radius, box)
-    return {d: np.atleast_1d(np.asarray(getattr(pf, d), dtype=float)) for d in PACKING_DEFINITIONS}
-
-
-def first_crossing(times, phis, target: float, definition: str, where: str) -> int:
-    """Index of the first frame after shaking started (times >= 0) whose packing fraction
-    ``phis`` (T,) reaches ``target`` from below. InputError when the first shaking frame is
-    already at or above it (not a state reached by densification), when it is never reached,
-    or when no frame is of the shaking."""
-    times, phis = np.asarray(times, float), np.asarray(phis, float)
-    shaking = np.nonzero(times >= 0)[0]
-    if shaking.size == 0:
-        raise InputError(f"initial.from = {where} holds no frame of the shaking (t >= 0)")
-    s = int(shaking[0])
-    if phis[s] >= target:
-        raise InputError(
-            f"initial.from = {where} starts at packing fraction {phis[s]:.4f} ({definition}) at t = {times[s]:.4g} s, "
-            f"at or above initial.at_packing_fraction = {target:g}: that is no state reached by densification "
-            f"(choose a higher threshold or another initial.packing_definition)")
-    later = shaking[shaking > s]
-    hits = later[phis[later] >= target]
-    if hits.size == 0:
-        best = int(shaking[np.nanargmax(phis[shaking])])
-        raise InputError(
-            f"initial.from = {where} never reaches packing fraction {target:g} ({definition}) during shaking "
-            f"(from {phis[s]:.4f}, highest {phis[best]:.4f} at t = {times[best]:.4g} s)")
-    return int(hits[0])
 
 
 def resolve_source(path: str) -> tuple[str, str]:

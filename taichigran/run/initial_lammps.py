@@ -10,7 +10,7 @@ file: positions and diameters (``radius`` or ``diameter`` column of a dump); vel
 angular velocities are kept where the file has them (else zero), orientations where a dump has
 ``quatw quati quatj quatk`` (else the identity). A data file's densities must equal
 ``particles.density``: the run computes the masses from it. A dump frame is chosen as for a
-taichigran trajectory (:func:`taichigran.run.initial.first_crossing`, every frame counted as
+taichigran trajectory (:func:`taichigran.run.densification.first_crossing`, every frame counted as
 shaking, the dump's box as the container): the first frame at which the packing fraction in
 ``initial.packing_definition`` crosses ``initial.at_packing_fraction`` from below, else (0) the
 last frame. A data file is a single state: it takes no threshold.
@@ -21,6 +21,7 @@ from __future__ import annotations
 import numpy as np
 
 from ..errors import InputError
+from .densification import first_crossing, frame_packing_fractions
 
 #: initial.from kinds handled here (resolve_source's kind -> io.lammps.file_kind)
 KINDS = {"lammps-data": "data", "lammps-dump": "dump"}
@@ -52,7 +53,6 @@ def _check_box(path, box, cfg, where: str) -> np.ndarray:
 def _dump_frame(path, cfg):
     from ..io.dump import read_dump
     from ..model.box import Box
-    from .initial import first_crossing, frame_packing_fractions
 
     frames = read_dump(path)
     if not frames:
@@ -111,7 +111,6 @@ def load_lammps_source(path, kind: str, cfg) -> tuple[dict, float, float, float,
     frame of the file, w_src the box's zlo (x and y are shifted here by xlo, ylo), wv_src = 0,
     t_src the dump's ``ITEM: TIME`` (else 0)."""
     from ..model.box import Box
-    from .initial import frame_packing_fractions
 
     if KINDS[kind] == "data":
         from ..io.lammps import read_data

@@ -1,7 +1,7 @@
 """The scalar observables a run records (``/observables`` of ``trajectory.h5``, MODEL.md section 6).
 
-The packing fractions come from :mod:`taichigran.analysis.packing` (numpy only), so that a run
-and a later analysis of its frames agree to the last bit:
+The packing fractions come from :mod:`taichigran.model.packing` (numpy only), as the analysis's
+do, so that a run and a later analysis of its frames agree to the last bit:
 
 - ``packing_fraction_centers``: solid volume / bounding box of the centres (the paper's);
 - ``packing_fraction_surfaces``: the same box grown by each particle's radius;
@@ -14,9 +14,9 @@ kinetic energies [J] and the mean coordination number (pair contacts per particl
 
 from __future__ import annotations
 
-
-from ..analysis.packing import PackingFraction, packing_fraction_centers, packing_fraction_surfaces
 from ..model.box import Box
+from ..model.packing import packing_fraction_centers, packing_fraction_surfaces
+from ..model.packing import packing_fractions as all_packing_fractions
 
 __all__ = ["packing_fraction_centers", "packing_fraction_surfaces", "packing_fractions", "measure"]
 
@@ -24,12 +24,12 @@ __all__ = ["packing_fraction_centers", "packing_fraction_surfaces", "packing_fra
 def packing_fractions(position, radius, box: Box | None = None) -> dict:
     """The four packing fractions of one frame: position (N,3) [m], radius (N,) [m], the
     container ``box`` (cross-section and floor of the z-profile)."""
-    pf = PackingFraction().compute(position, radius, box)
+    pf = all_packing_fractions(position, radius, box)
     return {
-        "packing_fraction_centers": float(pf.centers),
-        "packing_fraction_surfaces": float(pf.surfaces),
-        "packing_fraction_bulk": float(pf.bulk),
-        "packing_fraction_core": float(pf.core),
+        "packing_fraction_centers": float(pf.centers[0]),
+        "packing_fraction_surfaces": float(pf.surfaces[0]),
+        "packing_fraction_bulk": float(pf.bulk[0]),
+        "packing_fraction_core": float(pf.core[0]),
     }
 
 

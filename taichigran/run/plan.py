@@ -18,6 +18,7 @@ import numpy as np
 
 from ..config import Config
 from ..errors import InputError
+from ..io.cache import cache_dir
 from ..model.insertion import insertion_height
 from ..model.sizing import bytes_per_particle, config_capacity
 from .msd import lag_steps_of_run
@@ -186,10 +187,7 @@ def settle_estimate(cfg: Config) -> float:
 
 # ---- throughput calibration ---------------------------------------------------------------------------
 def _cache_file() -> str:
-    base = os.environ.get("TAICHIGRAN_CACHE") or os.path.join(
-        os.environ.get("XDG_CACHE_HOME") or os.path.join(os.path.expanduser("~"), ".cache"), "taichigran"
-    )
-    return os.path.join(base, "throughput.json")
+    return os.path.join(cache_dir(), "throughput.json")
 
 
 def record_throughput(cfg: Config, n_steps: int, seconds: float) -> None:

@@ -45,13 +45,14 @@ from dataclasses import dataclass
 import numpy as np
 
 from .. import __version__
-from ..analysis.packing import UNDEFINED_REASONS
+from ..model.packing import UNDEFINED_REASONS
 from ..config import Config, config_from_toml
 from ..errors import ExitCode, InputError, SimulationError
 from .directory import RunDirectoryLock, check_output_dir, load_run_config, prepare_output_dir, record_code
 from .plan import Plan, record_throughput
 from .operations import HookError, RecordObservable, RunCallback
-from .progress import COMPILING, Progress, RunLog
+from ..ui import COMPILING, Progress
+from .log import RunLog
 from .user_code import UserCode
 from ..model.shaking import describe as describe_motion
 

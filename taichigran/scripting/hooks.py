@@ -22,7 +22,7 @@ A preset's ``[hooks.NAME]`` tables (:class:`taichigran.config.Hook`) name three 
 ``packing_fraction_centers``), ``log(text)`` and ``stop(reason)`` (end the run cleanly at this
 step: data and checkpoint written).
 
-Only the modules named there are imported (:func:`taichigran.scripting.loader.load`). Every
+Only the modules named there are imported (:func:`taichigran.config.code.load`). Every
 problem found here (a missing module or name, a force that is not an 8-argument ``@ti.func``, a
 callable that cannot take ``(ctx, **params)``, a parameter of the wrong type) is an InputError
 whose one line names the hook.
@@ -35,7 +35,7 @@ from dataclasses import dataclass
 
 from ..config import Config, Hook
 from ..errors import InputError
-from .loader import HookSource, load
+from ..config.code import HookSource, load
 
 #: the config fields (besides ``[hooks]``) that may name user code as "module:name"
 CODE_FIELDS = ("shaking.kind", "gravity.function")

@@ -107,7 +107,7 @@ class SweepOutcome:
 def prepare(sweep) -> dict:
     """Write the sweep record and every member's directory; name -> state before running
     (:func:`~taichigran.sweep.layout.prepare_member`)."""
-    from .progress import estimate
+    from .status import estimate
 
     layout.write_record(sweep, {m.name: estimate(m.config) for m in sweep.members if m.config is not None})
     return {m.name: layout.prepare_member(m, sweep.out_dir) for m in sweep.members}

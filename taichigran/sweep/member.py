@@ -27,7 +27,7 @@ REPORT_EVERY = 1.0
 
 
 class StatusProgress:
-    """The run's progress object (the interface of :class:`taichigran.run.progress.Progress`),
+    """The run's progress object (the interface of :class:`taichigran.ui.Progress`),
     writing phase, simulated time [s], steps/s and the packing fraction to status.json; log lines
     go to stdout (the member's log)."""
 

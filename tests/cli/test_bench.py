@@ -111,7 +111,8 @@ def test_a_shaken_checkpoint_continues_at_the_bench_time_step_with_the_same_stat
     1e-7 s: the same particles, spins and histories, id for id, and the same container phase."""
     import numpy as np
 
-    from taichigran import Simulation, bench
+    from taichigran import Simulation
+    from taichigran.benchmark import speed as bench
     from taichigran.engine.ordering import ReorderPolicy
 
     base = bench.settled_packing(300, threads=1, log=lambda m: None)
@@ -161,9 +162,9 @@ def test_building_the_packing_shows_a_progress_bar_with_an_eta(tmp_path, monkeyp
     import numpy as np
     from rich.console import Console
 
-    from taichigran import bench
+    from taichigran.benchmark import speed as bench
     from taichigran.engine import simulation
-    from taichigran.run.progress import Progress
+    from taichigran.ui import Progress
 
     class Settling:
         n = 8

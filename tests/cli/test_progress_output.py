@@ -10,7 +10,7 @@ import sys
 import threading
 
 from support.tiny_run import write_tiny
-from taichigran.run.progress import COMPILING
+from taichigran.ui import COMPILING
 
 BAR_MARKS = ("━", "ETA", COMPILING, "\x1b[")
 

@@ -4,7 +4,7 @@ import numpy as np
 import taichi as ti
 
 from support.engine_cases import frictional_pile
-from taichigran.bench import field_bytes
+from taichigran.benchmark.speed import field_bytes
 
 ITEM_BYTES = {ti.f64: 8, ti.i64: 8, ti.f32: 4, ti.i32: 4, ti.u8: 1}
 

@@ -104,6 +104,7 @@ def test_missing_run_dir(tmp_path, capsys):
 def test_auto_falls_back_to_raster_without_vulkan(tmp_path, monkeypatch):
     monkeypatch.setenv("VK_ICD_FILENAMES", str(tmp_path / "no-such-driver.json"))
     monkeypatch.setenv("VK_DRIVER_FILES", str(tmp_path / "no-such-driver.json"))
+    monkeypatch.delenv("TAICHIGRAN_CACHE")  # the user's cache: under XDG_CACHE_HOME
     monkeypatch.setenv("XDG_CACHE_HOME", str(tmp_path / "cache"))
     renderer = get_renderer("auto")
     assert renderer.name == "raster" and renderer.fallback_reason

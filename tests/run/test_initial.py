@@ -10,7 +10,8 @@ from taichigran.analysis.packing import PackingFraction
 from taichigran.config import Config
 from taichigran.errors import InputError
 from taichigran.io.h5md import OBSERVABLE_UNITS, TrajectoryWriter
-from taichigran.run.initial import first_crossing, load_initial_state
+from taichigran.run.densification import first_crossing
+from taichigran.run.initial import load_initial_state
 
 D = 140e-6
 N_SIDE, LAYERS = 10, 8

@@ -1,4 +1,4 @@
-"""taichigran.scripting.loader: "module:name" lookup and its one-line errors."""
+"""taichigran.config.code: "module:name" lookup and its one-line errors."""
 
 import hashlib
 import sys
@@ -6,7 +6,7 @@ import sys
 import pytest
 
 from taichigran.errors import InputError
-from taichigran.scripting import load
+from taichigran.config.code import load
 
 
 def write(tmp_path, name, text):

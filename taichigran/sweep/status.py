@@ -11,7 +11,7 @@ from __future__ import annotations
 import sys
 import time
 
-from ..run.progress import format_seconds
+from ..ui import format_seconds
 from . import layout
 
 STATE_ORDER = ("running", "failed", "interrupted", "queued", "done")

@@ -2,7 +2,7 @@
 
 import json
 
-from taichigran.sweep.progress import counts, eta, headline, member_rows
+from taichigran.sweep.status import counts, eta, headline, member_rows
 
 
 def member(tmp_path, name, status=None, checkpoint=False):

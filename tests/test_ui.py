@@ -1,4 +1,4 @@
-"""The progress helpers of taichigran.run.progress: a bar with its count and ETA, a spinner with
+"""The progress helpers of taichigran.ui: a bar with its count and ETA, a spinner with
 the elapsed time, the run's line with its "compiling kernels" note, and nothing at all when
 quiet or when stderr is not a terminal."""
 
@@ -6,7 +6,7 @@ import sys
 
 from rich.console import Console
 
-from taichigran.run.progress import COMPILING, Progress, progress_bar, progress_console, track
+from taichigran.ui import COMPILING, Progress, progress_bar, progress_console, track
 
 
 def recording():

@@ -1,7 +1,7 @@
 """``taichigran bench``: engine throughput on a settled, shaken box (and against LAMMPS).
 
 The benchmark state is a settled packing of the paper's spheres (frictionless sedimentation at
-dt = 1e-6 s, cached under ~/.cache/taichigran); larger N tile it side by side in x and y (each
+dt = 1e-6 s, cached in :func:`taichigran.io.cache.cache_dir`); larger N tile it side by side in x and y (each
 copy keeps a radius from its walls, so the tiles do not overlap). The box is shaken at
 A = 3e-5 m, f = 100 Hz with dt = 1e-7 s, as in the paper, for xmu = 0 and 0.1 (pair and walls).
 Compilation and warm-up steps are timed separately from the measured steps. The timed steps
@@ -18,7 +18,7 @@ engine gets the particles: ``sorted`` (default: sorted by the engine's own spati
 adds, per friction coefficient, the speed after S simulated seconds of shaking beside the speed
 at the start of shaking: the bed is shaken once, frictionless, at ``--shake-dt`` (default 1e-6
 s, the time step of the paper's frictionless presets; S = 1 s at the bench's 1e-7 s would be 1e7
-steps), with the engine's row order kept as in any run, and cached under ~/.cache/taichigran
+steps), with the engine's row order kept as in any run, and cached beside it
 (:func:`shaken_checkpoint`); each round then continues from that checkpoint at the bench's dt
 with the case's friction, the rows as the shaken run left them and again sorted afresh (what
 the order alone costs).
@@ -41,8 +41,9 @@ import time
 
 import numpy as np
 
-from .config import Config
-from .run.progress import progress_bar, track
+from ..config import Config
+from ..io.cache import cache_dir
+from ..ui import progress_bar, track
 
 PAPER_N = 20000
 PAPER_BOX = 0.004
@@ -72,22 +73,16 @@ def bench_hook(name: str) -> list:
     """The extra force terms of ``--hook NAME`` (empty for "")."""
     if not name:
         return []
-    from .engine.extra_forces import ExtraForce
+    from ..engine.extra_forces import ExtraForce
 
     if name not in BENCH_HOOKS:
-        from .errors import InputError
+        from ..errors import InputError
 
         raise InputError(f"--hook must be one of {', '.join(BENCH_HOOKS)}, got {name!r}")
     func_name, params = BENCH_HOOKS[name]
     if func_name not in _HOOK_FUNCS:
         _HOOK_FUNCS[func_name] = {"air_drag": _air_drag}[func_name]()
     return [ExtraForce(name, _HOOK_FUNCS[func_name], params)]
-
-
-def cache_dir() -> str:
-    path = os.environ.get("TAICHIGRAN_CACHE", os.path.join(os.path.expanduser("~"), ".cache", "taichigran"))
-    os.makedirs(path, exist_ok=True)
-    return path
 
 
 def bench_config(n: int, box_xy: float, box_z: float, xmu: float = 0.0, **run) -> Config:
@@ -103,14 +98,14 @@ def bench_config(n: int, box_xy: float, box_z: float, xmu: float = 0.0, **run) -
 def settled_packing(n: int, arch: str = "cpu", threads: int = 0, log=print, progress=None) -> dict:
     """A settled frictionless packing of n spheres in a cube scaled from the paper's
     (L = 4 mm (n / 20000)^(1/3)); computed once, then loaded from the cache. ``progress``: a
-    :class:`taichigran.run.progress.Progress` that shows the settling (simulated time against
+    :class:`taichigran.ui.Progress` that shows the settling (simulated time against
     settle.max_time, with its ETA), as a run's does."""
     side = PAPER_BOX * (n / PAPER_N) ** (1.0 / 3.0)
     path = os.path.join(cache_dir(), f"bench-packing-{n}.npz")
     if os.path.exists(path):
         with np.load(path) as data:
             return {k: data[k] for k in data.files}
-    from .engine.simulation import Simulation
+    from ..engine.simulation import Simulation
 
     cfg = bench_config(n, side, side, arch=arch, threads=threads).replace(
         {"run.dt": 1e-6, "settle.ke_threshold": 1e-4, "settle.max_time": 1.0})
@@ -127,6 +122,7 @@ def settled_packing(n: int, arch: str = "cpu", threads: int = 0, log=print, prog
             progress.stop()
     s = sim.get_state()
     out = {"position": s["position"], "radius": s["radius"], "box": np.array([side, side, side])}
+    os.makedirs(os.path.dirname(path), exist_ok=True)
     np.savez(path + ".tmp.npz", **out)
     os.replace(path + ".tmp.npz", path)
     log(f"  settled in {t_settle:.3f} s simulated, {time.perf_counter() - t0:.0f} s wall")
@@ -137,7 +133,7 @@ def settled_packing(n: int, arch: str = "cpu", threads: int = 0, log=print, prog
 def tiled(packing: dict, k: int) -> dict:
     """The packing repeated k x k times in x and y, in (z, y, x) cell order as an insertion
     orders its particles (neighbours near each other in memory)."""
-    from .model.insertion import spatial_order
+    from ..model.insertion import spatial_order
 
     x, r, box = packing["position"], packing["radius"], packing["box"]
     parts = [x + np.array([i * box[0], j * box[1], 0.0]) for j in range(k) for i in range(k)]
@@ -158,8 +154,8 @@ def packing_from_file(path) -> dict:
     """The packing {position (N,3) [m], radius (N,) [m], box (3,) [m]} of a LAMMPS data file
     (``atom_style sphere``, rows by atom id; the densities must be the paper's) or of a
     taichigran checkpoint (rows by particle id), positions relative to the container's floor."""
-    from .errors import InputError
-    from .io.lammps import file_kind, read_data
+    from ..errors import InputError
+    from ..io.lammps import file_kind, read_data
 
     if file_kind(path) == "data":
         d = read_data(path)
@@ -169,8 +165,8 @@ def packing_from_file(path) -> dict:
                              f"the file's densities are {float(d['density'].min()):g}..{float(d['density'].max()):g}")
         box = np.asarray(d["box"], dtype=float)
         return {"position": d["position"] - box[:, 0], "radius": d["radius"], "box": box[:, 1] - box[:, 0]}
-    from .config import config_from_toml
-    from .io.checkpoint import load_checkpoint
+    from ..config import config_from_toml
+    from ..io.checkpoint import load_checkpoint
 
     ck = load_checkpoint(path)
     cfg = config_from_toml(ck.config_toml, path)
@@ -183,7 +179,7 @@ def packing_from_file(path) -> dict:
 def ordered(packing: dict, order: str) -> dict:
     """The packing with its rows in ``order`` (one of ORDERS: sorted by the engine's order,
     shuffled with SHUFFLE_SEED, or as they are)."""
-    from .engine.ordering import engine_order
+    from ..engine.ordering import engine_order
 
     n = len(packing["radius"])
     if order == "sorted":
@@ -197,7 +193,7 @@ def ordered(packing: dict, order: str) -> dict:
 
 def field_bytes(sim) -> int:
     """Bytes of the Taichi fields that hold this simulation's particles and cell grid."""
-    from .model.sizing import bytes_per_particle
+    from ..model.sizing import bytes_per_particle
 
     return sim.n * bytes_per_particle(sim.nlist.capacity) + (sim.nlist.n_cells + 1) * 8
 
@@ -208,7 +204,7 @@ def shaken_checkpoint(packing: dict, shaken: float, shake_dt: float = SHAKE_DT, 
     frictionless shaking at the bench's A and f with dt = ``shake_dt`` [s], the engine's row order
     kept (``reordering``) as in any run; computed once per packing (and row order), then loaded
     from the cache. ``progress``: as in :func:`settled_packing`."""
-    from .engine.simulation import Simulation
+    from ..engine.simulation import Simulation
 
     x, r, box = (np.ascontiguousarray(packing[k], dtype=np.float64) for k in ("position", "radius", "box"))
     key = hashlib.sha1(b"".join(a.tobytes() for a in (x, r, box)) +
@@ -238,6 +234,7 @@ def shaken_checkpoint(packing: dict, shaken: float, shake_dt: float = SHAKE_DT, 
             progress.stop()
     ck = dict(sim.get_checkpoint(), **{"bench/shake_dt": shake_dt})
     sim.close()
+    os.makedirs(os.path.dirname(path), exist_ok=True)
     np.savez(path + ".tmp.npz", **ck)
     os.replace(path + ".tmp.npz", path)
     log(f"  shaken in {time.perf_counter() - t0:.0f} s wall, {ck['order/reorders']} reorders")
@@ -271,7 +268,7 @@ def time_engine(packing: dict, xmu: float, steps: int, warmup: int, arch: str, t
     ms/step of ``steps`` steps continued from it (after ``warmup``) at this case's dt and
     friction, its row order as the shaken run left it (``ms_per_step``) and, with reordering,
     freshly sorted (``resorted_ms_per_step``)."""
-    from .engine.simulation import Simulation
+    from ..engine.simulation import Simulation
 
     n = len(packing["radius"])
     box = packing["box"]
@@ -323,7 +320,7 @@ def time_engine(packing: dict, xmu: float, steps: int, warmup: int, arch: str, t
 def time_lammps(engine_result: dict, steps: int, warmup: int, threads: int, skin: float) -> dict:
     """The same state (taken after our warm-up) run by LAMMPS with the OPENMP suffix and the
     Verlet skin ``skin`` [m]."""
-    from .io import lammps
+    from ..io import lammps
 
     cfg = engine_result["cfg"].replace({"neighbor.skin": skin})
     s = engine_result["state"]
