@@ -32,3 +32,39 @@ class DamagedFileError(InputError):
 
 class SimulationError(RuntimeError):
     """The simulation left its valid domain (NaN, a particle outside the container, overflow)."""
+
+
+def one_line(exc) -> str:
+    """An exception's message (ours: whole sentences) on one line: its lines joined by spaces."""
+    return " ".join(str(exc).split())
+
+
+def first_line(exc: BaseException) -> str:
+    """The first line of an error's message (a library's, which may run on), else its type's
+    name: for the one-line messages that quote it."""
+    text = str(exc).strip().splitlines()
+    return text[0] if text else type(exc).__name__
+
+
+#: the exceptions a command reports in one line with an exit code (:func:`exit_status`); any
+#: other one is a bug and shows its traceback
+REPORTED = (InputError, OSError, ImportError, SimulationError, KeyboardInterrupt)
+
+
+def exit_status(exc: BaseException) -> tuple[ExitCode, str]:
+    """The one error-to-exit-code map, of the ``taichigran`` command and of a sweep's members:
+    (exit code, one-line message) of an exception of :data:`REPORTED`. Bad input, a missing,
+    damaged or unreadable file and a missing dependency exit 2 ("error: ..."), a simulation that
+    failed 3 ("simulation failed ..."), an interruption 130 ("interrupted")."""
+    if isinstance(exc, InputError):
+        return ExitCode.INPUT, f"error: {one_line(exc)}"
+    if isinstance(exc, OSError):  # a file that cannot be read or written, outside the readers' own checks
+        where = f"{exc.filename}: " if exc.filename else ""
+        return ExitCode.INPUT, f"error: {where}{one_line(exc.strerror or exc)}"
+    if isinstance(exc, ImportError):
+        return ExitCode.INPUT, f"error: the command is not available in this installation: {one_line(exc)}"
+    if isinstance(exc, SimulationError):
+        return ExitCode.SIMULATION, f"simulation failed {one_line(exc)}"
+    if isinstance(exc, KeyboardInterrupt):
+        return ExitCode.INTERRUPTED, "interrupted"
+    raise TypeError(f"{type(exc).__name__} is not an exception the commands report (a bug)") from exc

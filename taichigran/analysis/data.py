@@ -20,7 +20,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ..errors import InputError
+from ..errors import InputError, first_line
 from ..model.box import Box
 from ..model.msd import MSDResults
 
@@ -237,11 +237,6 @@ class RunData:
         return f"RunData({self.path!r})"
 
 
-def _one_line(exc) -> str:
-    text = str(exc).strip().splitlines()
-    return text[0] if text else type(exc).__name__
-
-
 def _load_config(directory: str, text_from_file):
     from ..config import config_from_toml
 
@@ -257,7 +252,7 @@ def _load_config(directory: str, text_from_file):
     try:
         return config_from_toml(text, path)
     except InputError as exc:
-        raise InputError(f"bad run configuration in {directory}: {_one_line(exc)}") from None
+        raise InputError(f"bad run configuration in {directory}: {first_line(exc)}") from None
 
 
 def _at_steps(series, steps):

@@ -23,7 +23,9 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from ..config import Gravity
 from ..errors import InputError
+from ..model import shaking
 from ..model.box import Box
 from .data import Frames, frames_from_lammps_dump
 
@@ -32,30 +34,36 @@ __all__ = ["DumpRun", "SinusoidalMotion"]
 
 @dataclass(frozen=True)
 class SinusoidalMotion:
-    """w(t) = A sin(2 pi f t + phase): amplitude A [m], frequency f [Hz], phase [rad]."""
+    """w(t) = A sin(2 pi f t + phase): amplitude A [m], frequency f [Hz], phase [rad] (the law of
+    :mod:`taichigran.model.shaking`, at an array of times); g [m/s^2]: |g| of the run that wrote
+    the dump, for Gamma (default the paper's, :class:`taichigran.config.Gravity`'s)."""
 
     amplitude: float
     frequency: float
     phase: float = 0.0
+    g: float = Gravity.g
 
     def __post_init__(self):
         if not (self.amplitude >= 0 and self.frequency >= 0 and math.isfinite(self.phase)):
             raise InputError(f"the container motion needs amplitude >= 0, frequency >= 0 and a finite phase, got "
                              f"{self.amplitude!r}, {self.frequency!r}, {self.phase!r}")
 
+    def _at(self, law, t) -> np.ndarray:
+        t = np.asarray(t, float)
+        return np.array([law(self.amplitude, self.frequency, self.phase, s) for s in t.ravel()]).reshape(t.shape)
+
     def offset(self, t) -> np.ndarray:
         """w(t) [m] at times t [s]."""
-        return self.amplitude * np.sin(2 * np.pi * self.frequency * np.asarray(t, float) + self.phase)
+        return self._at(shaking.offset, t)
 
     def velocity(self, t) -> np.ndarray:
         """w'(t) [m/s] at times t [s]."""
-        omega = 2 * np.pi * self.frequency
-        return self.amplitude * omega * np.cos(omega * np.asarray(t, float) + self.phase)
+        return self._at(shaking.velocity, t)
 
     @property
     def gamma(self) -> float:
-        """Peak acceleration over g = 9.81 m/s^2."""
-        return self.amplitude * (2 * np.pi * self.frequency) ** 2 / 9.81
+        """Peak acceleration over g, A (2 pi f)^2 / g."""
+        return shaking.gamma(self.amplitude, self.frequency, self.g)
 
 
 class DumpRun:

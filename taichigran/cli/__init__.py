@@ -18,9 +18,8 @@ from __future__ import annotations
 import argparse
 import sys
 
-from ..errors import ExitCode, InputError, SimulationError
+from ..errors import REPORTED, ExitCode, exit_status
 from . import analyze, bench, export, info, presets, render, resume, run, sandbox, sweep
-from .common import one_line
 
 #: the commands, in the order ``taichigran --help`` lists them
 COMMANDS = (run, resume, presets, info, export, analyze, render, sandbox, sweep, bench)
@@ -69,22 +68,10 @@ def main(argv=None) -> int:
             parser.print_help()
             return ExitCode.OK
         return int(args.handler(args) or 0)
-    except InputError as exc:
-        print(f"{prefix}: error: {one_line(exc)}", file=sys.stderr)
-        return ExitCode.INPUT
-    except OSError as exc:  # a file that cannot be read or written, outside the readers' own checks
-        where = f"{exc.filename}: " if exc.filename else ""
-        print(f"{prefix}: error: {where}{one_line(exc.strerror or exc)}", file=sys.stderr)
-        return ExitCode.INPUT
-    except ImportError as exc:
-        print(f"{prefix}: error: the command is not available in this installation: {one_line(exc)}", file=sys.stderr)
-        return ExitCode.INPUT
-    except SimulationError as exc:
-        print(f"taichigran: simulation failed {one_line(exc)}", file=sys.stderr)
-        return ExitCode.SIMULATION
-    except KeyboardInterrupt:
-        print("taichigran: interrupted", file=sys.stderr)
-        return ExitCode.INTERRUPTED
+    except REPORTED as exc:  # one line and an exit code (errors.exit_status)
+        code, message = exit_status(exc)
+        print(f"{prefix if code == ExitCode.INPUT else 'taichigran'}: {message}", file=sys.stderr)
+        return code
 
 
 __all__ = ["COMMANDS", "ExitCode", "build_parser", "main"]

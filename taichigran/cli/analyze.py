@@ -5,6 +5,7 @@ from __future__ import annotations
 import os
 
 from ..errors import ExitCode, InputError
+from .common import numbers
 
 NAME = "analyze"
 HELP = "figures and summary.json from run directories"
@@ -91,16 +92,6 @@ def is_dump(path) -> bool:
     return os.path.isfile(path) and file_kind(path) == "dump"
 
 
-def _numbers(text, option, count=None):
-    try:
-        values = [float(v) for v in text.split(",") if v.strip()]
-    except ValueError:
-        raise InputError(f"{option} expects comma-separated numbers, got {text!r}") from None
-    if count is not None and len(values) != count:
-        raise InputError(f"{option} expects {count} numbers, got {len(values)}")
-    return values
-
-
 def dump_run(path, args):
     """The :class:`~taichigran.analysis.dump.DumpRun` of a dump file from the dump options."""
     from ..analysis.dump import DumpRun, SinusoidalMotion
@@ -110,8 +101,8 @@ def dump_run(path, args):
     if (args.amplitude is None) != (args.frequency is None):
         raise InputError("the container motion needs both --amplitude and --frequency")
     motion = None if args.amplitude is None else SinusoidalMotion(args.amplitude, args.frequency, args.phase)
-    box = None if args.box is None else _numbers(args.box, "--box", 6)
-    tws = None if args.waiting_times is None else _numbers(args.waiting_times, "--waiting-times")
+    box = None if args.box is None else numbers(args.box, "--box", count=6)
+    tws = None if args.waiting_times is None else numbers(args.waiting_times, "--waiting-times")
     return DumpRun(path, dt=args.dt, motion=motion, box=box, waiting_times=tws)
 
 

@@ -8,6 +8,7 @@ import os
 import platform
 
 from ..errors import ExitCode, InputError
+from .common import numbers
 
 NAME = "bench"
 HELP = "engine throughput on a settled, shaken box (optionally against LAMMPS)"
@@ -45,13 +46,6 @@ def add_arguments(p) -> None:
     p.add_argument("--json", default="", help="also write the results to this JSON file")
 
 
-def _parse_list(text, cast, name):
-    try:
-        return [cast(v) for v in text.split(",") if v.strip()]
-    except ValueError:
-        raise InputError(f"--{name} expects comma-separated numbers, got {text!r}") from None
-
-
 def run(args) -> int:
     import numpy as np
     from rich.console import Console
@@ -61,8 +55,8 @@ def run(args) -> int:
     from ..ui import Progress
 
     console = Console(width=max(120, Console().width))
-    xmus = _parse_list(args.xmu, float, "xmu")
-    scaling = _parse_list(args.scaling, int, "scaling")
+    xmus = numbers(args.xmu, "--xmu")
+    scaling = numbers(args.scaling, "--scaling", int)
     if args.n < 2 or args.steps < 1 or any(n < 2 for n in scaling):
         raise InputError("bench needs --n >= 2 and --steps >= 1")
     if not 1 <= args.rounds <= args.steps:

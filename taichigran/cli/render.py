@@ -5,6 +5,7 @@ from __future__ import annotations
 import os
 
 from ..errors import ExitCode, InputError
+from .common import frame_indices, numbers
 
 NAME = "render"
 HELP = "render frames of a run as PNG images or a video (works without a display)"
@@ -43,10 +44,7 @@ def add_arguments(p) -> None:
 def _parse_range(text):
     if text is None:
         return None
-    try:
-        lo, hi = (float(v) for v in text.split(","))
-    except ValueError:
-        raise InputError(f"bad --range '{text}': expected VMIN,VMAX, e.g. 0,0.002") from None
+    lo, hi = numbers(text, "--range", count=2)
     if not hi > lo:
         raise InputError(f"bad --range '{text}': VMAX must be larger than VMIN")
     return lo, hi
@@ -101,7 +99,7 @@ def run(args) -> int:
             raise InputError(f"--size {args.size}: video frames need an even width and height")
     check_run_directory(args.run_dir)
     with Trajectory(args.run_dir) as traj:
-        indices = traj.frame_indices(args.frame if args.frame is not None else ("all" if args.video else "last"))
+        indices = frame_indices(args.frame if args.frame is not None else ("all" if args.video else "last"), len(traj), "--frame")
         if not indices:
             raise InputError(f"--frame {args.frame} selects no frames (the trajectory has {len(traj)})")
         pngs = _png_paths(args.out, args.run_dir, indices) if (args.out or not args.video) else []

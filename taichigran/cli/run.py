@@ -61,8 +61,7 @@ def analyze_after_run(directory: str, quiet: bool = False) -> None:
     in one line (a bug: its traceback goes to log.txt) and does not change the run's exit code:
     the run itself is complete."""
     from .analyze import analyze_and_report
-    from .common import one_line
-    from ..errors import InputError
+    from ..errors import InputError, one_line
 
     try:
         code = analyze_and_report([directory], quiet=quiet)

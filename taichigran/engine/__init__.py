@@ -4,7 +4,7 @@ Physics (``@ti.func``, MODEL.md): :mod:`.contacts` (the contact law), :mod:`.for
 gravity and wall forces per particle), :mod:`.integrator` (velocity Verlet), :mod:`.container`
 (the walls and their motion), :mod:`.neighbors` (cell and Verlet lists), :mod:`.state` (the
 per-particle fields). Time stepping: :mod:`.step` (the per-particle step operations),
-:mod:`.cpu_schedule` (one launch per call, CPU workers), :mod:`.gpu_schedule` (two launches per
+:mod:`.cpu_schedule` (one launch per call, CPU workers), :mod:`.per_step_schedule` (two launches per
 step). Around them: :mod:`.diagnostics`, :mod:`.pool` (engine reuse), :mod:`.checkpoint`,
 :mod:`.protocol` (insert, settle, shake), :mod:`.runtime` (Taichi initialization).
 """

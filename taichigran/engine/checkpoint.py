@@ -43,7 +43,7 @@ def get_checkpoint(sim) -> dict:
         lid_height=sim.lid_height, forces_valid=int(sim._forces_valid),
         amplitude=sim.motion.amplitude, frequency=sim.motion.frequency, phase=sim.motion.phase,
         xmu=sim.cfg.contact.xmu, wall_xmu=sim.cfg.wall.xmu, n=sim.n,
-        rng_state=np.frombuffer(repr(sim._rng.bit_generator.state).encode(), dtype=np.uint8),
+        rng_state=np.frombuffer(repr(sim.rng.bit_generator.state).encode(), dtype=np.uint8),
     )
     ck.update({f"motion/{k}": float(v) for k, v in sim.motion.parameters().items()})
     ck.update({f"gravity/{k}": np.asarray(v) for k, v in sim.gravity.parameters().items()})
@@ -82,6 +82,6 @@ def set_checkpoint(sim, ck: dict) -> None:
     if gravity:
         sim.gravity.set_parameters(**gravity)
     sim.set_friction(float(ck["xmu"]), float(ck["wall_xmu"]))
-    sim._rng.bit_generator.state = ast.literal_eval(bytes(np.asarray(ck["rng_state"], dtype=np.uint8)).decode())
+    sim.rng.bit_generator.state = ast.literal_eval(bytes(np.asarray(ck["rng_state"], dtype=np.uint8)).decode())
     if not in_order and sim._keeps_order():
         sim.reorder()

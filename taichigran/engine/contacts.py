@@ -4,8 +4,7 @@ One ``@ti.func`` serves both the particle-particle and the particle-wall contact
 section 2); the wall is the partner j of infinite mass (m_eff = m_i, r_j = 0). The arithmetic
 follows LAMMPS' source statement for statement, except three rearrangements that shorten the
 chain of dependent operations from the contact's data to the Coulomb test, so that the
-processor overlaps more consecutive contacts (frictional steps 10-11 % shorter in A/B runs):
-1/r = r (1/r^2) (a multiplication after the square root instead of a division);
+processor overlaps more consecutive contacts: 1/r = r (1/r^2) (a multiplication after the square root instead of a division);
 w x del = (r_omega x del) / r (the cross product does not wait for 1/r); and the history's
 normal part (s . n) n is taken from the old history, before the increment v_tr dt is added
 (LAMMPS projects the sum; v_tr . n is zero up to round-off, so only a round-off-sized term
@@ -13,8 +12,8 @@ differs). The two agree to round-off. The Coulomb test itself is unpredictable f
 processor (about half the contacts of a settled bed slide) and resolves late in the chain, so a
 wrong guess discards the next contacts' overlapped work: the caller passes the outcome of the
 contact's previous evaluation (``slid_hint``), and a contact that slid then is rescaled
-without a branch on the test, by selections that give the branch's bits (frictional steps 6-11 %
-shorter in A/B runs, docs/performance.md). The hint changes the speed, never a result. The engine
+without a branch on the test, by selections that give the branch's bits. The hint changes the
+speed, never a result (what both cost and save: docs/performance.md). The engine
 evaluates each pair once (by its owner, see :mod:`taichigran.engine.forces`) and gives the
 partner exactly -F and the same torque vector, so momentum is conserved to round-off.
 """

@@ -26,7 +26,6 @@ step of a 20,000-sphere box; this schedule pays it once per call instead of twic
 import taichi as ti
 
 from .integrator import rotate
-from .neighbors import REBUILD_REQUESTED
 
 PARTICLES_PER_WORKER = 128  # at least this many particles per CPU worker
 # The CPU backend hands a parallel loop to its threads in chunks of up to 512 iterations: loop
@@ -335,7 +334,7 @@ class WorkerSchedule:
                 moved |= self.ops.kick_drift_particle(i, self.state.force[i], self.state.torque[i], 0,
                                                       self.ops.wall_lo[None])
                 rotate(self.state, i, self.ops.dt[None])
-            if moved or (w == 0 and self.nlist.flags[REBUILD_REQUESTED]):
+            if moved or (w == 0 and self.nlist.rebuild_request[None]):
                 ti.atomic_or(self.rebuild_due[1], 1)
             passed = self._barrier(passed, n_workers)
             for s in range(n_steps):

@@ -110,7 +110,7 @@ class Diagnostics:
         for i in range(self.n):
             for k in ti.static(range(N_WALLS)):
                 fc, tor, s, touching = wall_contact(
-                    self.state, self.ops.prm[None], i, k, self.ops.wall_lo[None], self.ops.wall_hi[None],
+                    self.state, self.ops.laws[None], i, k, self.ops.wall_lo[None], self.ops.wall_hi[None],
                     self.ops.wall_velocity[None], self.ops.dt[None], 0, True)
                 if touching:
                     self.wall_force_sum[k] -= fc

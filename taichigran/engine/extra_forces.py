@@ -14,7 +14,7 @@ none. It returns (force [N], torque [N m]) as two vec3. It reads the state of th
 evaluation (positions at t + dt, the half-kicked velocities, as the contact forces do).
 
 The terms are compiled into the kernels of both schedules (:mod:`~.cpu_schedule`,
-:mod:`~.gpu_schedule`) with ``ti.static``: sweep 2 (:func:`~.forces.complete_force`) adds
+:mod:`~.per_step_schedule`) with ``ti.static``: sweep 2 (:func:`~.forces.complete_force`) adds
 them after the walls, in the order given, so a term costs its arithmetic, not a kernel launch.
 Their parameters live in a field, so that they can change between steps
 (:meth:`ExtraForceTerms.set`, ``Simulation.set_force_parameters``) without recompiling.

@@ -46,7 +46,7 @@ def with_bit(mask, k, value):
 
 
 @ti.func
-def owned_pair_forces(state: ti.template(), nlist: ti.template(), prm, i, dt, update_history,
+def owned_pair_forces(state: ti.template(), nlist: ti.template(), laws, i, dt, update_history,
                       tangential: ti.template(), deferred: ti.template()):
     """Sweep 1 for particle i: the contacts with its partners j > i, each evaluated once.
 
@@ -88,7 +88,7 @@ def owned_pair_forces(state: ti.template(), nlist: ti.template(), prm, i, dt, up
             s = vec3(0.0)
             if touching:
                 hint = ti.cast(nlist.slid[nlist.slot(i, k)], ti.i32)
-                fc, tor, s, slid = pair_contact(state, prm, mi, vi, omega_ri, j, delta_x, rsq, radsum,
+                fc, tor, s, slid = pair_contact(state, laws, mi, vi, omega_ri, j, delta_x, rsq, radsum,
                                                 nlist.shear_history[nlist.slot(i, k)], dt, update_history, hint,
                                                 tangential)
                 if slid != hint:
@@ -103,7 +103,7 @@ def owned_pair_forces(state: ti.template(), nlist: ti.template(), prm, i, dt, up
                 nlist.pushed_force[mirror] = fc
                 nlist.pushed_torque[mirror] = tor
         else:
-            fc, _, _, _ = pair_contact(state, prm, mi, vi, omega_ri, j, delta_x, rsq, radsum, vec3(0.0), dt,
+            fc, _, _, _ = pair_contact(state, laws, mi, vi, omega_ri, j, delta_x, rsq, radsum, vec3(0.0), dt,
                                        update_history, 0, tangential)
             fc = ti.select(touching, fc, vec3(0.0))
             if on_arrival:
@@ -115,7 +115,7 @@ def owned_pair_forces(state: ti.template(), nlist: ti.template(), prm, i, dt, up
 
 
 @ti.func
-def pair_contact(state: ti.template(), prm, mi, vi, omega_ri, j, delta_x, rsq, radsum, shear, dt,
+def pair_contact(state: ti.template(), laws, mi, vi, omega_ri, j, delta_x, rsq, radsum, shear, dt,
                  update_history, slid_hint, tangential: ti.template()):
     """hooke_history for the pair (i, j) (MODEL.md section 2): m_eff = m_i m_j / (m_i + m_j),
     v_r = v_i - v_j, r_omega = r_i omega_i + r_j omega_j; returns (F_i [N], tor [N], new shear
@@ -125,7 +125,7 @@ def pair_contact(state: ti.template(), prm, mi, vi, omega_ri, j, delta_x, rsq, r
     m_eff = mi * mj / (mi + mj)
     v_rel = vi - state.velocity[j]
     r_omega = omega_ri + state.radius[j] * state.angular_velocity[j]
-    return hooke_history(delta_x, rsq, radsum, v_rel, r_omega, m_eff, prm.pair, shear, dt, update_history,
+    return hooke_history(delta_x, rsq, radsum, v_rel, r_omega, m_eff, laws.pair, shear, dt, update_history,
                          slid_hint, tangential)
 
 
@@ -161,7 +161,7 @@ def pushed_pair_forces(state: ti.template(), nlist: ti.template(), i, f, tau, on
 
 
 @ti.func
-def wall_contact(state: ti.template(), prm, i, k: ti.template(), lo, hi, v_wall, dt, update_history,
+def wall_contact(state: ti.template(), laws, i, k: ti.template(), lo, hi, v_wall, dt, update_history,
                  tangential: ti.template()):
     """Contact of particle i with wall k (0..5), the pair law with the wall as a partner of
     infinite mass (MODEL.md section 2): m_eff = m_i, r_j = 0, del = x_i - (closest point of the
@@ -179,12 +179,12 @@ def wall_contact(state: ti.template(), prm, i, k: ti.template(), lo, hi, v_wall,
             if has_bit(state.wall_sheared[i], k):
                 shear = state.wall_shear[i, k]
         fc, tor, s, _ = hooke_history(delta_x, rsq, ri, state.velocity[i] - v_wall, ri * state.angular_velocity[i],
-                                      state.mass[i], prm.wall, shear, dt, update_history, 0, tangential)
+                                      state.mass[i], laws.wall, shear, dt, update_history, 0, tangential)
     return fc, tor, s, touching
 
 
 @ti.func
-def add_wall_forces(state: ti.template(), prm, i, f, tau, lo, hi, v_wall, dt, update_history,
+def add_wall_forces(state: ti.template(), laws, i, f, tau, lo, hi, v_wall, dt, update_history,
                     tangential: ti.template()):
     """f, tau plus the force and torque of the six walls on i, added wall by wall (as LAMMPS'
     wall fixes do); lo/hi: wall coordinates [m] (vec3), v_wall: the walls' velocity [m/s]. With
@@ -193,7 +193,7 @@ def add_wall_forces(state: ti.template(), prm, i, f, tau, lo, hi, v_wall, dt, up
     ri = state.radius[i]
     if ti.static(not tangential):
         for k in ti.static(range(N_WALLS)):
-            fc, _, _, touching = wall_contact(state, prm, i, k, lo, hi, v_wall, dt, update_history, tangential)
+            fc, _, _, touching = wall_contact(state, laws, i, k, lo, hi, v_wall, dt, update_history, tangential)
             if touching:
                 f += fc
     else:
@@ -209,7 +209,7 @@ def add_wall_forces(state: ti.template(), prm, i, f, tau, lo, hi, v_wall, dt, up
             wall = 0
             while (active >> wall) != 0:  # up to the highest active wall
                 if has_bit(active, wall):
-                    fc, tor, s, touching = wall_contact(state, prm, i, wall, lo, hi, v_wall, dt, update_history,
+                    fc, tor, s, touching = wall_contact(state, laws, i, wall, lo, hi, v_wall, dt, update_history,
                                                         tangential)
                     if touching:
                         f += fc
@@ -223,7 +223,7 @@ def add_wall_forces(state: ti.template(), prm, i, f, tau, lo, hi, v_wall, dt, up
 
 
 @ti.func
-def complete_force(state: ti.template(), nlist: ti.template(), prm, extra: ti.template(), i, f, tau,
+def complete_force(state: ti.template(), nlist: ti.template(), laws, extra: ti.template(), i, f, tau,
                    on_arrival: ti.template(), slots_from, lo, hi, v_wall, g, t, dt, update_history,
                    pair_tangential: ti.template(), wall_tangential: ti.template()):
     """Sweep 2 for particle i (after sweep 1 of the owners of all its pairs): F_i and tau_i are the owned
@@ -232,5 +232,5 @@ def complete_force(state: ti.template(), nlist: ti.template(), prm, extra: ti.te
     force terms (an :class:`~taichigran.engine.extra_forces.ExtraForceTerms`) at shaking time t [s]."""
     f, tau = pushed_pair_forces(state, nlist, i, f, tau, on_arrival, slots_from, pair_tangential)
     f += state.mass[i] * g  # along z: f_z + m (-g_z) = f_z - m g_z, bitwise
-    f, tau = add_wall_forces(state, prm, i, f, tau, lo, hi, v_wall, dt, update_history, wall_tangential)
+    f, tau = add_wall_forces(state, laws, i, f, tau, lo, hi, v_wall, dt, update_history, wall_tangential)
     return extra.add(state, i, t, f, tau)

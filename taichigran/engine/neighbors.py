@@ -26,10 +26,9 @@ lists about 7 partners per sphere. The slot fields are therefore one-dimensional
 ``primary`` slots of every row sit side by side, row after row, and the other slots of every row
 after them (:meth:`NeighborList.slot`; :func:`primary_slots`: 8, or all of them in systems small
 enough for the caches). The slots a step touches are then dense in memory, and a row's first 8
-vec3 fill three cache lines, where rows of 15 slots left the unused slots between them. This
-made the step 10-20 % faster on the bench's 20,000 spheres, and bitwise the same
-(docs/performance.md). ``rows`` and ``load_rows`` give the slot fields as (N, capacity) numpy
-rows."""
+vec3 fill three cache lines, where rows of 15 slots would leave the unused slots between them
+(the measurement: docs/performance.md). ``rows`` and ``load_rows`` give the slot fields as
+(N, capacity) numpy rows."""
 
 import numpy as np
 import taichi as ti
@@ -52,11 +51,11 @@ def primary_slots(n: int, capacity: int) -> int:
     """The primary block's slots per row for n particles with ``capacity`` slots per row."""
     return capacity if n < TWO_BLOCKS_FROM else min(capacity, PRIMARY_SLOTS)
 
-# the entries of NeighborList.flags
-REBUILD_REQUESTED = 0  # 1: rebuild the list before the next force evaluation
-OVERFLOWED = 1  # 1: a row was full (a partner was dropped)
-REBUILDS = 2  # rebuilds done
-ROWS_TO_REBUILD = 3  # particles whose rows the current rebuild builds (n or 0)
+#: the list's scalar counters, in the order of the ``flags`` array of its checkpoint group
+#: (:meth:`NeighborList.to_numpy`): rebuild_request (1: rebuild the list before the next force
+#: evaluation), overflow (1: a row was full, a partner was dropped), rebuild_count (rebuilds
+#: done), rows_to_rebuild (the particles whose rows the current rebuild builds: n or 0)
+FLAGS = ("rebuild_request", "overflow", "rebuild_count", "rows_to_rebuild")
 
 
 @ti.data_oriented
@@ -117,28 +116,32 @@ class NeighborList:
         self.cell_start = ti.field(ti.i32)
         self.cell_fill = ti.field(ti.i32)
         fb.dense(ti.i, self.n_cells + 1).place(self.cell_start, self.cell_fill)
-        self.flags = ti.field(ti.i32)  # indexed REBUILD_REQUESTED, OVERFLOWED, REBUILDS, ROWS_TO_REBUILD
-        fb.dense(ti.i, 4).place(self.flags)
+        self.rebuild_request, self.overflow, self.rebuild_count, self.rows_to_rebuild = (ti.field(ti.i32) for _ in FLAGS)
+        fb.place(*self.flags())  # (:data:`FLAGS`) side by side
         self.ref_offset = ti.Vector.field(3, ti.f64)  # the container's displacement [m] at the last build
         fb.dense(ti.i, 1).place(self.ref_offset)
         self._tree = fb.finalize()
         self.request_rebuild()
 
     # ---- Python side ---------------------------------------------------------------------
+    def flags(self) -> tuple:
+        """The scalar fields of :data:`FLAGS`, in that order."""
+        return tuple(getattr(self, name) for name in FLAGS)
+
     def request_rebuild(self) -> None:
-        self.flags[REBUILD_REQUESTED] = 1
+        self.rebuild_request[None] = 1
 
     @property
     def rebuild_requested(self) -> bool:
-        return bool(self.flags[REBUILD_REQUESTED])
+        return bool(self.rebuild_request[None])
 
     @property
     def overflowed(self) -> bool:
-        return bool(self.flags[OVERFLOWED])
+        return bool(self.overflow[None])
 
     @property
     def rebuilds(self) -> int:
-        return int(self.flags[REBUILDS])
+        return int(self.rebuild_count[None])
 
     def clear_history(self) -> None:
         self.shear_history.fill(0.0)
@@ -174,7 +177,7 @@ class NeighborList:
             "shear": self.rows(self.shear_history),
             "count": self.count.to_numpy(),
             "x_ref": self.x_ref.to_numpy(),
-            "flags": self.flags.to_numpy(),
+            "flags": np.array([f[None] for f in self.flags()], dtype=np.int32),
         }
 
     def load(self, arrays: dict) -> None:
@@ -194,8 +197,10 @@ class NeighborList:
         self.first_owned.from_numpy(first.astype(np.int32))
         self.load_rows(self.partner, arrays["partner"].astype(np.int32))
         self.load_rows(self.shear_history, arrays["shear"].astype(np.float64))
-        for name, f in {"count": self.count, "x_ref": self.x_ref, "flags": self.flags}.items():
+        for name, f in {"count": self.count, "x_ref": self.x_ref}.items():
             f.from_numpy(np.ascontiguousarray(arrays[name], dtype=np.float64 if name == "x_ref" else np.int32))
+        for f, value in zip(self.flags(), np.asarray(arrays["flags"], dtype=np.int32)):
+            f[None] = int(value)
         self._find_all_mirrors()
         self.request_rebuild()  # fresh reference positions and container offset (results do not change)
 
@@ -346,7 +351,7 @@ class NeighborList:
     @ti.func
     def _insert_partner(self, i, j, filled):
         """Insert j into the sorted row i of `filled` partners unless it is there (it survived).
-        Returns 1 if it was inserted; sets flags[OVERFLOWED] if the row was full."""
+        Returns 1 if it was inserted; sets ``overflow`` if the row was full."""
         pos = 0
         while pos < filled and self.partner[self.slot(i, pos)] < j:
             pos += 1
@@ -362,7 +367,7 @@ class NeighborList:
                 self.shear_history[self.slot(i, pos)] = vec3(0.0)
                 inserted = 1
             else:
-                self.flags[OVERFLOWED] = 1
+                self.overflow[None] = 1
         return inserted
 
     @ti.func

@@ -15,7 +15,7 @@ import numpy as np
 from .cpu_schedule import WorkerSchedule
 from .diagnostics import Diagnostics
 from .extra_forces import ExtraForceTerms
-from .gpu_schedule import PerStepSchedule
+from .per_step_schedule import PerStepSchedule
 from .neighbors import NeighborList
 from .ordering import Locality, RowPermutation
 from .state import ParticleState
@@ -80,7 +80,8 @@ class Engine:
             f.fill(0)
         self.ops.reset()
         self.diagnostics.reset()
-        self.nlist.flags.fill(0)
+        for flag in self.nlist.flags():
+            flag.fill(0)
         self.nlist.clear_history()
         self.worker_schedule.reset()
 

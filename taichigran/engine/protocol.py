@@ -28,7 +28,7 @@ def insert_particles(sim) -> None:
     radii, mass = s["radius"], s["mass"]
     lo = (0.0, 0.0, 0.0)
     hi = (sim.box[0], sim.box[1], sim.lid_height)
-    pos = insertion.random_positions(radii, lo, hi, sim._rng)
+    pos = insertion.random_positions(radii, lo, hi, sim.rng)
     order = insertion.spatial_order(pos, 2 * radii.max())
     sim.set_state(position=pos[order], velocity=np.zeros((sim.n, 3)), angular_velocity=np.zeros((sim.n, 3)),
                   radius=radii[order], mass=mass[order])
@@ -87,4 +87,4 @@ def start_shaking(sim) -> None:
             f"the bed reaches z = {top:.4g} m, above the lid at box.size[2] = {sim.box[2]:.4g} m: "
             "too many particles for the box, or not settled"
         )
-    sim._start_shaking_clock(float(sim.box[2]))
+    sim.start_shaking_clock(float(sim.box[2]))

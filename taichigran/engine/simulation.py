@@ -9,7 +9,7 @@ number of workers, and identical results:
 
 * on the CPU, :mod:`~taichigran.engine.cpu_schedule`: one kernel launch for all n steps, on
   ``workers`` threads;
-* on a GPU (and on the CPU while ``force_hooks`` are set), :mod:`~taichigran.engine.gpu_schedule`:
+* on a GPU (and on the CPU while ``force_hooks`` are set), :mod:`~taichigran.engine.per_step_schedule`:
   two kernel launches per step.
 
 The preparation (insert, settle, start shaking) is :mod:`~taichigran.engine.protocol`; the
@@ -40,7 +40,7 @@ import numpy as np
 import taichi as ti
 
 from ..config import Config
-from ..errors import InputError, SimulationError
+from ..errors import InputError, SimulationError, first_line
 from ..model import insertion, stability
 from ..model.sizing import list_capacity
 from ..model.shaking import KIND_KEYS
@@ -80,7 +80,9 @@ class Simulation:
     the shaking clock); ``shaking`` (the clock runs); ``device`` (the Taichi settings);
     ``reordering`` (True: keep the rows in spatial order, :mod:`~taichigran.engine.ordering`,
     when ``reorder_policy`` applies; False: leave them in the order they are, e.g. as a state
-    was set, for comparison); ``reorder_policy`` (an :class:`~taichigran.engine.ordering.ReorderPolicy`).
+    was set, for comparison); ``reorder_policy`` (an :class:`~taichigran.engine.ordering.ReorderPolicy`);
+    ``rng`` (the numpy generator seeded by run.seed: the sizes, then the insertion; its state is
+    part of a checkpoint).
     """
 
     def __init__(self, cfg: Config, motion: ContainerMotion | None = None, gravity: GravitySchedule | None = None,
@@ -99,8 +101,8 @@ class Simulation:
         self.cfg = cfg
         self.n = cfg.particles.count
         self.dt = cfg.run.dt
-        self._rng = np.random.default_rng(cfg.run.seed)  # the sizes, then the insertion
-        radii = insertion.draw_radii(cfg, self._rng)
+        self.rng = np.random.default_rng(cfg.run.seed)  # the sizes, then the insertion
+        radii = insertion.draw_radii(cfg, self.rng)
         masses = sphere_mass(radii, cfg.particles.density)
         stability.check_time_step(cfg, m_min=float(masses.min()))
         self.device = init_taichi(cfg.run.arch, cfg.run.threads)
@@ -200,9 +202,8 @@ class Simulation:
         except InputError:
             raise
         except Exception as exc:  # Taichi's compile errors: one line naming the schedule
-            first = str(exc).strip().splitlines()[0] if str(exc).strip() else type(exc).__name__
             raise InputError(f"gravity schedule {type(self.gravity).__name__}: g(t) does not compile "
-                             f"as a @ti.func returning a vec3 ({first})") from None
+                             f"as a @ti.func returning a vec3 ({first_line(exc)})") from None
         if g0.shape != (3,) or not np.all(np.isfinite(g0)):
             raise InputError(f"gravity schedule {type(self.gravity).__name__}: g(0) = {g0} is not a finite 3-vector")
 
@@ -213,14 +214,14 @@ class Simulation:
 
     # ------------------------------------------------------------------ parameters
     def _set_parameters(self) -> None:
-        c, w = self.cfg.contact, self.cfg.wall
-        damp = 1.0 if c.dampflag else 0.0
-        self._ops.prm[None] = ForceParameters(
-            pair=ContactLaw(kn=c.kn, kt=c.kt, gamma_n=c.gamma_n, gamma_t=c.gamma_t * damp, xmu=c.xmu),
-            wall=ContactLaw(kn=w.kn, kt=w.kt, gamma_n=w.gamma_n, gamma_t=w.gamma_t * damp, xmu=w.xmu),
+        pair, wall = self.cfg.contact, self.cfg.wall
+        damp = 1.0 if pair.dampflag else 0.0
+        self._ops.laws[None] = ForceParameters(
+            pair=ContactLaw(kn=pair.kn, kt=pair.kt, gamma_n=pair.gamma_n, gamma_t=pair.gamma_t * damp, xmu=pair.xmu),
+            wall=ContactLaw(kn=wall.kn, kt=wall.kt, gamma_n=wall.gamma_n, gamma_t=wall.gamma_t * damp, xmu=wall.xmu),
         )
-        self._pair_tangential = c.xmu > 0
-        self._wall_tangential = w.xmu > 0
+        self._pair_tangential = pair.xmu > 0
+        self._wall_tangential = wall.xmu > 0
 
     def set_shaking(self, amplitude=None, frequency=None, phase=None, **parameters) -> None:
         """Change the container motion live: amplitude [m], frequency [Hz], phase [rad], or another
@@ -281,8 +282,9 @@ class Simulation:
         """Protocol step 3 (:func:`taichigran.engine.protocol.start_shaking`)."""
         protocol.start_shaking(self)
 
-    def _start_shaking_clock(self, lid_height: float) -> None:
-        """Put the lid at lid_height [m] and start the shaking clock at t = 0; the next step
+    def start_shaking_clock(self, lid_height: float) -> None:
+        """The clock part of protocol step 3 (:meth:`start_shaking` checks the bed first): put the
+        lid at lid_height [m] and start the shaking clock at t = 0; the next step
         begins with a setup force evaluation (as LAMMPS: forces at t = 0, histories not advanced)."""
         self.lid_height = lid_height
         self._ops.lid_height[None] = lid_height
@@ -307,21 +309,21 @@ class Simulation:
     def _advance(self, n: int) -> None:
         e = self._engine
         self._ops.shaking_steps[None] = self.shaking_steps
-        pt, wt = self._pair_tangential, self._wall_tangential
-        if not self._forces_valid:
-            e.per_step_schedule.forces(0, 0, pt, wt)
+        tangential = dict(pair_tangential=self._pair_tangential, wall_tangential=self._wall_tangential)
+        if not self._forces_valid:  # the setup evaluation: as LAMMPS' setup, the histories not advanced
+            e.per_step_schedule.forces(update_history=0, advance=0, **tangential)
             for hook in self.force_hooks:
                 hook(self)
             self._forces_valid = True
         if self.workers and not self.force_hooks:
             self.workers = min(int(self.workers), MAX_WORKERS)
-            if not e.worker_schedule.run(n, self.workers, pt, wt):
+            if not e.worker_schedule.run(n, self.workers, *tangential.values()):
                 warnings.warn(f"taichigran: {self.workers} CPU workers could not run at once; "
                               "continuing with one", RuntimeWarning, stacklevel=2)
                 self.workers = 1
-                e.worker_schedule.run(n, 1, pt, wt)
+                e.worker_schedule.run(n, 1, *tangential.values())
         else:
-            e.per_step_schedule.run(n, pt, wt, self.force_hooks, self)
+            e.per_step_schedule.run(n, hooks=self.force_hooks, sim=self, **tangential)
         self.step_count += n
         if self.shaking:
             self.shaking_steps += n

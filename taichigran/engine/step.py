@@ -1,6 +1,6 @@
 """The operations of one velocity-Verlet time step on one particle, and the fields they read.
 
-Both schedules (:mod:`~taichigran.engine.cpu_schedule`, :mod:`~taichigran.engine.gpu_schedule`)
+Both schedules (:mod:`~taichigran.engine.cpu_schedule`, :mod:`~taichigran.engine.per_step_schedule`)
 run the same operations in the same order (MODEL.md section 4), so they give identical results:
 
 1. kick-drift: (final half kick of the previous step,) half kick, drift, the rebuild check;
@@ -15,7 +15,6 @@ import taichi as ti
 
 from .forces import ForceParameters, complete_force, owned_pair_forces
 from .integrator import drift, half_kick, kick_factors
-from .neighbors import REBUILD_REQUESTED, REBUILDS, ROWS_TO_REBUILD
 
 vec3 = ti.types.vector(3, ti.f64)
 
@@ -25,7 +24,7 @@ class StepOperations:
     """The per-particle step operations of n particles in a box of size ``box`` [m] (3,), and the
     fields they share:
 
-    - ``prm``: the :data:`~taichigran.engine.forces.ForceParameters` (pair and wall contact law);
+    - ``laws``: the :data:`~taichigran.engine.forces.ForceParameters` (pair and wall contact law);
     - ``extra``: the :class:`~taichigran.engine.extra_forces.ExtraForceTerms` compiled into sweep 2;
     - ``dt`` [s]; ``lid_height`` [m] (the top wall's height above the floor, without w);
     - ``shaking``: 1 once the shaking clock runs (before, the container stands still at w = 0
@@ -47,7 +46,7 @@ class StepOperations:
         self.nlist = nlist
         self.motion = motion
         self.gravity = gravity
-        self.prm = ForceParameters.field(shape=())
+        self.laws = ForceParameters.field(shape=())
         self.g = ti.Vector.field(3, ti.f64, shape=())
         self.wall_lo = ti.Vector.field(3, ti.f64, shape=())
         self.wall_hi = ti.Vector.field(3, ti.f64, shape=())
@@ -97,7 +96,7 @@ class StepOperations:
             self.shaking_steps[None] += 1
         self.wall_lo[None], self.wall_hi[None], self.wall_velocity[None] = self.container(self.shaking_steps[None])
         self.g[None] = self.gravity_at(self.shaking_steps[None])
-        self.nlist.flags[ROWS_TO_REBUILD] = self.n if self.nlist.flags[REBUILD_REQUESTED] else 0
+        self.nlist.rows_to_rebuild[None] = self.n if self.nlist.rebuild_request[None] else 0
 
     # ---- the neighbour list -----------------------------------------------------------------
     @ti.func
@@ -105,20 +104,20 @@ class StepOperations:
         """Parallel-schedule rebuild: serial binning, then the rows in parallel (both loops run
         zero times unless a rebuild was requested)."""
         ti.loop_config(serialize=True)
-        for _ in range(self.nlist.flags[REBUILD_REQUESTED]):
+        for _ in range(self.nlist.rebuild_request[None]):
             self.nlist.bin_particles(self.state)
-        for i in range(self.nlist.flags[ROWS_TO_REBUILD]):
+        for i in range(self.nlist.rows_to_rebuild[None]):
             self.nlist.rebuild_particle(self.state, i)
-        for i in range(self.nlist.flags[ROWS_TO_REBUILD]):
+        for i in range(self.nlist.rows_to_rebuild[None]):
             self.nlist.find_mirrors(i)
-        if self.nlist.flags[REBUILD_REQUESTED]:
+        if self.nlist.rebuild_request[None]:
             self.finish_rebuild(self.wall_lo[None])
 
     @ti.func
     def finish_rebuild(self, displacement):
         """Close a rebuild; displacement: the container's (vec3) [m] now."""
-        self.nlist.flags[REBUILD_REQUESTED] = 0
-        self.nlist.flags[REBUILDS] = self.nlist.flags[REBUILDS] + 1
+        self.nlist.rebuild_request[None] = 0
+        self.nlist.rebuild_count[None] = self.nlist.rebuild_count[None] + 1
         self.nlist.ref_offset[0] = displacement
 
     # ---- per particle -------------------------------------------------------------------------
@@ -141,11 +140,12 @@ class StepOperations:
         return self.nlist.moved_too_far(self.state, i, displacement)
 
     @ti.func
-    def owned_forces_particle(self, i, update_history, pt: ti.template(), deferred: ti.template()):
-        """Sweep 1 of particle i: its owned pair contacts (pt: pair friction on; deferred: see
-        :func:`~taichigran.engine.forces.owned_pair_forces`); returns i's side (f [N], tau [N m])."""
-        return owned_pair_forces(self.state, self.nlist, self.prm[None], i, self.dt[None], update_history, pt,
-                                 deferred)
+    def owned_forces_particle(self, i, update_history, pair_tangential: ti.template(), deferred: ti.template()):
+        """Sweep 1 of particle i: its owned pair contacts (pair_tangential: pair friction on;
+        deferred: see :func:`~taichigran.engine.forces.owned_pair_forces`); returns i's side (f [N],
+        tau [N m])."""
+        return owned_pair_forces(self.state, self.nlist, self.laws[None], i, self.dt[None], update_history,
+                                 pair_tangential, deferred)
 
     @ti.func
     def store_forces_particle(self, i, f, tau):
@@ -155,25 +155,26 @@ class StepOperations:
 
     @ti.func
     def complete_force_particle(self, i, f, tau, on_arrival: ti.template(), slots_from, lo, hi, v_wall, g, t,
-                                update_history, pt: ti.template(), wt: ti.template()):
+                                update_history, pair_tangential: ti.template(), wall_tangential: ti.template()):
         """Sweep 2 of particle i, from its owned contacts' (f [N], tau [N m]): the pushed pair
         forces (on_arrival, slots_from: where they are, see
         :func:`~taichigran.engine.forces.pushed_pair_forces`), gravity g [m/s^2], the walls at
-        lo, hi [m] moving at v_wall [m/s] (wt: wall friction on), the extra force terms at
-        shaking time t [s]; returns the complete (f, tau)."""
-        return complete_force(self.state, self.nlist, self.prm[None], self.extra, i, f, tau, on_arrival, slots_from,
-                              lo, hi, v_wall, g, t, self.dt[None], update_history, pt, wt)
+        lo, hi [m] moving at v_wall [m/s] (wall_tangential: wall friction on), the extra force
+        terms at shaking time t [s]; returns the complete (f, tau)."""
+        return complete_force(self.state, self.nlist, self.laws[None], self.extra, i, f, tau, on_arrival, slots_from,
+                              lo, hi, v_wall, g, t, self.dt[None], update_history, pair_tangential, wall_tangential)
 
     @ti.func
-    def finish_particle(self, i, f, tau, slots_from, lo, hi, v_wall, g, t, last, pt: ti.template(),
-                        wt: ti.template()):
+    def finish_particle(self, i, f, tau, slots_from, lo, hi, v_wall, g, t, last, pair_tangential: ti.template(),
+                        wall_tangential: ti.template()):
         """Sweep 2 of particle i from its owned contacts' (f [N], tau [N m]) (the pushes of the
         owners below slots_from summed on arrival, the others' in its slots; g [m/s^2], t the
         shaking time [s]), then the kicks and drift of the next step, or at the last step the
         final half kick, after storing the force and torque (only the call's last force
         evaluation is kept: the kicks within it take them from registers); returns 1 when it
         moved too far for the list."""
-        f, tau = self.complete_force_particle(i, f, tau, True, slots_from, lo, hi, v_wall, g, t, 1, pt, wt)
+        f, tau = self.complete_force_particle(i, f, tau, True, slots_from, lo, hi, v_wall, g, t, 1, pair_tangential,
+                                              wall_tangential)
         moved = 0
         if last:
             self.store_forces_particle(i, f, tau)

@@ -31,7 +31,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from ..errors import DamagedFileError, InputError
+from ..errors import DamagedFileError, InputError, first_line
 from .files import remove_if_present, replace_durably
 
 FORMAT_VERSION = 1
@@ -240,8 +240,7 @@ def load_checkpoint(path) -> Checkpoint:
     except InputError:
         raise
     except (OSError, KeyError, RuntimeError, ValueError, TypeError, IndexError) as exc:
-        msg = str(exc).strip().splitlines()[0] if str(exc).strip() else type(exc).__name__
-        raise DamagedFileError(path, f"not a readable checkpoint, corrupt or truncated: {msg}") from None
+        raise DamagedFileError(path, f"not a readable checkpoint, corrupt or truncated: {first_line(exc)}") from None
     ck = Checkpoint(engine=engine, state=state, run=run, msd=msd, writers=writers, config_toml=config_toml)
     if digest is not None and _text(digest) != content_digest(ck):
         raise DamagedFileError(path, "its content does not match its checksum")

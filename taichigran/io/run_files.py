@@ -6,7 +6,7 @@ from __future__ import annotations
 
 import os
 
-from ..errors import DamagedFileError, InputError
+from ..errors import DamagedFileError, InputError, one_line
 
 CONFIG = "config.toml"
 TRAJECTORY = "trajectory.h5"
@@ -50,7 +50,7 @@ def _compare(config_path: str, trajectory_path: str) -> None:
         with open(config_path, "rb") as fh:
             text = fh.read().decode("utf-8")
     except (OSError, UnicodeDecodeError) as exc:
-        raise DamagedFileError(config_path, _one_line(exc)) from None
+        raise DamagedFileError(config_path, one_line(exc)) from None
     if _parse(text, config_path, "").to_dict() != stored.to_dict():
         raise DamagedFileError(config_path, f"it differs from the configuration stored in {TRAJECTORY}")
 
@@ -61,8 +61,4 @@ def _parse(text: str, path: str, what: str):
     try:
         return config_from_toml(text, path)
     except (ValueError, TypeError) as exc:  # InputError (malformed TOML or values)
-        raise DamagedFileError(path, f"{what}: {_one_line(exc)}" if what else _one_line(exc)) from None
-
-
-def _one_line(exc) -> str:
-    return " ".join(str(exc).split())
+        raise DamagedFileError(path, f"{what}: {one_line(exc)}" if what else one_line(exc)) from None

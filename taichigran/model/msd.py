@@ -110,15 +110,15 @@ def squared_displacements(ref: dict, state: dict, radius, body_point_radius: flo
     big_r = radius if body_point_radius <= 0 else body_point_radius
     return {
         "translational": translational_sq(ref["position"], state["position"]),
-        "translational_container": container_frame(ref, state),
+        "translational_container": translational_container_sq(ref, state),
         "rotational": rotational_sq(radius, ref["omega_abs_integral"], state["omega_abs_integral"]),
         "rotational_vector": rotational_vector_sq(radius, ref["omega_integral"], state["omega_integral"]),
         "body_point": body_point_sq(big_r, ref["orientation"], state["orientation"]),
     }
 
 
-def container_frame(ref: dict, state: dict) -> np.ndarray:
-    """:func:`container_frame_sq` between two states: with the displacement vectors
+def translational_container_sq(ref: dict, state: dict) -> np.ndarray:
+    """The ``translational_container`` quantity, :func:`container_frame_sq` between two states: with the displacement vectors
     ``container_offset_vector`` (3,) [m] where both hold one, else the z offsets ``container_offset``."""
     if "container_offset_vector" in ref and "container_offset_vector" in state:
         return container_frame_sq(ref["position"], state["position"], ref["container_offset_vector"],

@@ -89,29 +89,6 @@ class Trajectory:
         k = int(np.searchsorted(series.step, step))
         return float(series.value[k]) if k < len(series.step) and series.step[k] == step else float("nan")
 
-    def frame_indices(self, spec: str) -> list[int]:
-        """Frame indices for ``spec``: an integer (negative counts from the end), ``last``,
-        ``first``, ``all``, or a slice ``START:STOP[:STEP]``."""
-        spec = str(spec).strip()
-        if spec == "all":
-            return list(range(self._n))
-        if spec == "last":
-            return [self._n - 1]
-        if spec == "first":
-            return [0]
-        try:
-            if ":" in spec:
-                parts = [int(p) if p else None for p in spec.split(":")]
-                if len(parts) > 3 or parts[2:] == [0]:
-                    raise ValueError
-                return list(range(self._n))[slice(*parts)]
-            index = int(spec)
-        except ValueError:
-            raise InputError(f"bad frame '{spec}': use an integer, first, last, all or START:STOP[:STEP]") from None
-        if not -self._n <= index < self._n:
-            raise InputError(f"frame {index} out of range: the trajectory has {self._n} frames (0..{self._n - 1})")
-        return [index % self._n]
-
     def close(self):
         self._reader.close()
 

@@ -30,7 +30,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from ..config import Config
-from ..errors import InputError
+from ..errors import InputError, first_line
 from ..model import shaking
 from .densification import first_crossing, frame_packing_fractions
 
@@ -83,8 +83,7 @@ def resolve_source(path: str) -> tuple[str, str]:
             if "engine" in f and "state" in f:
                 return "checkpoint", path
     except OSError as exc:
-        first = str(exc).strip().splitlines()[0] if str(exc).strip() else type(exc).__name__
-        raise InputError(f"initial.from = {path} is not a readable HDF5 file, corrupt or truncated ({first})") from None
+        raise InputError(f"initial.from = {path} is not a readable HDF5 file, corrupt or truncated ({first_line(exc)})") from None
     raise InputError(f"initial.from = {path} is neither a taichigran trajectory nor a checkpoint "
                      f"(nor a LAMMPS data or dump file)")
 

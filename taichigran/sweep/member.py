@@ -17,7 +17,7 @@ import signal
 import sys
 import time
 
-from ..errors import ExitCode, InputError, SimulationError
+from ..errors import REPORTED, ExitCode, exit_status
 from . import layout
 
 #: seconds to wait for an earlier process of the same member to end
@@ -80,13 +80,12 @@ def run_member(directory: str) -> int:
             run = Run.create(cfg, directory, overwrite=True, quiet=True, progress=progress)
         progress.duration = run.cfg.shaking.duration
         result = run.execute()
-    except InputError as exc:
-        return _failed(directory, ExitCode.INPUT, "error: " + _one_line(exc))
-    except SimulationError as exc:
-        return _failed(directory, ExitCode.SIMULATION, "simulation failed " + _one_line(exc))
-    except KeyboardInterrupt:
-        layout.write_status(directory, state="interrupted", exit_code=ExitCode.INTERRUPTED, message="interrupted")
-        return ExitCode.INTERRUPTED
+    except REPORTED as exc:  # the command's error map (errors.exit_status)
+        code, message = exit_status(exc)
+        if code == ExitCode.INTERRUPTED:
+            layout.write_status(directory, state="interrupted", exit_code=code, message=message)
+            return code
+        return _failed(directory, code, message)
     wall = time.monotonic() - started
     if result.status == "interrupted":
         layout.write_status(directory, state="interrupted", exit_code=ExitCode.INTERRUPTED, message=result.message)
@@ -103,10 +102,6 @@ def _failed(directory: str, code: int, message: str) -> int:
     print(f"taichigran: {message}", file=sys.stderr)
     layout.write_status(directory, state="failed", exit_code=code, message=message)
     return code
-
-
-def _one_line(exc) -> str:
-    return " ".join(str(exc).split())
 
 
 def _die_with_parent() -> None:

@@ -8,6 +8,7 @@ import pytest
 from PIL import Image
 
 from taichigran.cli import main
+from taichigran.cli.common import frame_indices
 from taichigran.errors import InputError
 from taichigran.render.backends import get_renderer
 from taichigran.render.frames import Trajectory
@@ -28,10 +29,11 @@ def test_trajectory_frames(run_dir):
         assert f.time == pytest.approx(2e-3) and f.packing_fraction == pytest.approx(0.57)
         assert np.allclose(f.box.upper - f.box.lower, 1e-3)
         assert f.box.lower[2] == pytest.approx(2e-5 * np.sin(2 * np.pi * 100 * 2e-3))
-        assert traj.frame_indices("all") == [0, 1, 2] and traj.frame_indices("-1") == [2]
-        assert traj.frame_indices("0:3:2") == [0, 2]
+        n = len(traj)
+        assert frame_indices("all", n, "--frame") == [0, 1, 2] and frame_indices("-1", n, "--frame") == [2]
+        assert frame_indices("0:3:2", n, "--frame") == [0, 2]
         with pytest.raises(InputError, match="out of range"):
-            traj.frame_indices("3")
+            frame_indices("3", n, "--frame")
 
 
 def test_png_of_last_frame(run_dir, tmp_path, capsys, monkeypatch):

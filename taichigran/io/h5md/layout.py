@@ -106,12 +106,6 @@ def attr_value(value):
     return value
 
 
-def short_error(exc: BaseException) -> str:
-    """The first line of an error's message, for one-line error messages."""
-    text = str(exc).strip().splitlines()
-    return text[0] if text else type(exc).__name__
-
-
 def as_text(value) -> str:
     """A stored string (bytes, a 0-d array or str) as str."""
     if isinstance(value, bytes):

@@ -17,10 +17,10 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ...errors import DamagedFileError, InputError
+from ...errors import DamagedFileError, InputError, first_line
 from ...model.box import Box
 from ...model.msd import MSDResults
-from .layout import MSD_QUANTITIES, OBSERVABLE_UNITS, as_text, h5py_module, sha256_hex, short_error
+from .layout import MSD_QUANTITIES, OBSERVABLE_UNITS, as_text, h5py_module, sha256_hex
 from .repair import open_readonly
 
 
@@ -78,7 +78,7 @@ class TrajectoryReader:
         try:
             self._file = open_readonly(path)
         except (OSError, RuntimeError, ValueError) as exc:
-            raise InputError(f"{path} is not a readable HDF5 file, corrupt or truncated ({short_error(exc)})") from None
+            raise InputError(f"{path} is not a readable HDF5 file, corrupt or truncated ({first_line(exc)})") from None
         try:
             f = self._file
             version = tuple(int(v) for v in f["h5md"].attrs["version"])
@@ -91,7 +91,7 @@ class TrajectoryReader:
             self.ids = np.asarray(self._particles["id"][...], dtype=np.int64)
         except (KeyError, OSError, RuntimeError, ValueError) as exc:
             self._file.close()
-            raise InputError(f"{path} is not a taichigran H5MD trajectory, or it is damaged ({short_error(exc)})") from None
+            raise InputError(f"{path} is not a taichigran H5MD trajectory, or it is damaged ({first_line(exc)})") from None
         if version[0] != 1:
             self._file.close()
             raise InputError(f"{path} has H5MD version {version}, expected 1.x")
@@ -108,7 +108,7 @@ class TrajectoryReader:
         except InputError:
             raise
         except (OSError, RuntimeError, KeyError, ValueError) as exc:
-            raise DamagedFileError(self.path, f"{what}: {short_error(exc)}" if what else short_error(exc)) from None
+            raise DamagedFileError(self.path, f"{what}: {first_line(exc)}" if what else first_line(exc)) from None
 
     # ---- basics -----------------------------------------------------------------------------------
     frame_elements = ("position", "velocity", "angular_velocity", "orientation", "box_edges", "box_offset")

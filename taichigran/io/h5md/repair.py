@@ -12,9 +12,9 @@ from __future__ import annotations
 
 import os
 
-from ...errors import InputError
+from ...errors import InputError, first_line
 from ..files import remove_if_present, replace_durably
-from .layout import LIBVER, h5py_module, short_error
+from .layout import LIBVER, h5py_module
 
 
 def marked_open(exc: OSError) -> bool:
@@ -47,7 +47,7 @@ def rebuild(path) -> None:
     try:
         src = open_readonly(path)
     except OSError as exc:
-        raise InputError(f"{path} is not a readable HDF5 file, corrupt or truncated ({short_error(exc)})") from None
+        raise InputError(f"{path} is not a readable HDF5 file, corrupt or truncated ({first_line(exc)})") from None
     try:
         with src, h5py.File(tmp, "w", libver=LIBVER) as dst:
             for key in src.attrs:
@@ -57,7 +57,7 @@ def rebuild(path) -> None:
         replace_durably(tmp, path)
     except (OSError, RuntimeError, KeyError) as exc:
         remove_if_present(tmp)
-        raise InputError(f"cannot rebuild {path} ({short_error(exc)}); the file is left as it was") from None
+        raise InputError(f"cannot rebuild {path} ({first_line(exc)}); the file is left as it was") from None
     except BaseException:
         remove_if_present(tmp)
         raise

@@ -15,10 +15,10 @@ import os
 
 import numpy as np
 
-from ...errors import InputError
+from ...errors import InputError, first_line
 from .layout import (
     COMPRESSION, FRAME_UNITS, H5MD_VERSION, LIBVER, MSD_QUANTITIES, OBSERVABLE_UNITS, UNITS_MODULE_VERSION,
-    attr_value, checked_dataset, fixed_string, h5py_module, particle_chunk, set_unit, short_error, vlen_ascii,
+    attr_value, checked_dataset, fixed_string, h5py_module, particle_chunk, set_unit, vlen_ascii,
 )
 from .reader import TrajectoryReader
 from .repair import marked_open, rebuild
@@ -223,7 +223,7 @@ class TrajectoryWriter:
             f = h5py.File(self.path, "r+", libver=LIBVER)
         except OSError as exc:
             if not marked_open(exc):
-                raise InputError(f"{self.path} is not a readable HDF5 file, corrupt or truncated ({short_error(exc)})") from None
+                raise InputError(f"{self.path} is not a readable HDF5 file, corrupt or truncated ({first_line(exc)})") from None
             f = None
         #: why the file was rebuilt before reopening ("" when it was not)
         self.rebuilt = ""
@@ -235,7 +235,7 @@ class TrajectoryWriter:
             try:
                 f = h5py.File(self.path, "r+", libver=LIBVER)
             except OSError as exc:
-                raise InputError(f"{self.path} is not a writable HDF5 file ({short_error(exc)})") from None
+                raise InputError(f"{self.path} is not a writable HDF5 file ({first_line(exc)})") from None
         self._file = f
         try:
             self._bind()
@@ -260,7 +260,7 @@ class TrajectoryWriter:
             self._file.swmr_mode = True
         except (OSError, RuntimeError, ValueError) as exc:
             self._file.close()
-            raise InputError(f"{self.path} is damaged: cannot truncate it to the checkpoint ({short_error(exc)})") from None
+            raise InputError(f"{self.path} is damaged: cannot truncate it to the checkpoint ({first_line(exc)})") from None
         return self
 
     def _truncate(self, frames: int, observables: int):
