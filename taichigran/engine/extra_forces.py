@@ -19,7 +19,8 @@ them after the walls, in the order given, so a term costs its arithmetic, not a 
 Their parameters live in a field, so that they can change between steps
 (:meth:`ExtraForceTerms.set`, ``Simulation.set_force_parameters``) without recompiling.
 
-The slow path for code that needs a whole kernel is ``Simulation.force_hooks``.
+The slow path for code that needs a whole kernel is ``Simulation.force_hooks`` (why both exist:
+:class:`~taichigran.engine.simulation.Simulation`'s module docstring).
 """
 
 

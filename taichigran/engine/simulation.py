@@ -27,7 +27,12 @@ User code enters the step in four ways:
   (typically launching a Taichi kernel on ``sim.state``, whose row k holds particle
   ``sim.particle_ids[k]``) run after every force evaluation (each step, and the setup
   evaluation at the start of a run), before the next kick; while any is set the CPU runs the
-  per-step schedule (two launches per step, plus the hooks');
+  per-step schedule (two launches per step, plus the hooks'). Both ways exist because they
+  reach different code: an ``ExtraForce`` is a function of one particle's own state, compiled
+  into the step (no launch, no Python); a hook is Python between the force evaluation and the
+  kick, free to launch its own kernels over all particles, for a force one particle's state
+  does not determine (one that needs a sum over the bed, a field another code fills), at the
+  cost of the per-step schedule. This is the one place that says so;
 * ``motion=``: the container motion, a :class:`~taichigran.engine.container.ContainerMotion`
   (default: the one of cfg.shaking, :mod:`~taichigran.engine.motions`);
 * ``gravity=``: a :class:`~taichigran.engine.gravity.GravitySchedule` (default: cfg.gravity's).
