@@ -1,23 +1,15 @@
-"""Synthetic run directories written with h5py in the layout of docs/output-format.md."""
+"""Synthetic run directories: config.toml and a trajectory.h5 written by the package's own
+TrajectoryWriter, with made-up observables, (r)MSD and frames."""
 
 import os
 
-import h5py
 import numpy as np
 import pytest
 
 from taichigran.config import Config
+from taichigran.io.h5md import TrajectoryWriter
 
 D = 140e-6  # particle diameter [m]
-
-
-def _element(group, name, steps, times, values, unit):
-    g = group.create_group(name)
-    g.create_dataset("step", data=np.asarray(steps, dtype=np.int64))
-    g.create_dataset("time", data=np.asarray(times, dtype=float))
-    ds = g.create_dataset("value", data=np.asarray(values))
-    ds.attrs["unit"] = unit
-    return g
 
 
 def model_msd(lags, cage, v=0.02, diffusion=0.0):
@@ -70,78 +62,60 @@ def write_run(
         fh.write(cfg.to_toml())
     duration = (frames - 1) * frame_interval
     omega_c = 2 * np.pi * frequency
-    with h5py.File(os.path.join(directory, "trajectory.h5"), "w") as f:
-        f.create_group("h5md").attrs["version"] = [1, 1]
-        f["h5md"].create_group("creator").attrs["name"] = "taichigran"
-        obs = f.create_group("observables")
-        t_obs = np.arange(0, duration + 1e-12, observable_interval)
-        s_obs = np.round(t_obs / 1e-6).astype(np.int64)
-        phi = 0.60 - 0.02 * np.exp(-t_obs / 0.05) + phi_noise * rng.standard_normal() * (1 - np.exp(-t_obs / 0.02))
-        _element(obs, "packing_fraction_centers", s_obs, t_obs, phi, "")
-        _element(obs, "packing_fraction_surfaces", s_obs, t_obs, phi * 0.93, "")
-        _element(obs, "packing_fraction_bulk", s_obs, t_obs, phi * 1.02, "")
-        _element(obs, "container_offset", s_obs, t_obs, amplitude * np.sin(omega_c * t_obs), "m")
-        _element(obs, "container_velocity", s_obs, t_obs, amplitude * omega_c * np.cos(omega_c * t_obs), "m s-1")
+    t_obs = np.arange(0, duration + 1e-12, observable_interval)
+    s_obs = np.round(t_obs / 1e-6).astype(np.int64)
+    phi = 0.60 - 0.02 * np.exp(-t_obs / 0.05) + phi_noise * rng.standard_normal() * (1 - np.exp(-t_obs / 0.02))
+    observables = {
+        "packing_fraction_centers": phi, "packing_fraction_surfaces": phi * 0.93,
+        "packing_fraction_bulk": phi * 1.02, "packing_fraction_core": phi * 1.03,
+        "container_offset": amplitude * np.sin(omega_c * t_obs),
+        "container_velocity": amplitude * omega_c * np.cos(omega_c * t_obs),
+        "kinetic_energy_translational": np.full(len(t_obs), 1e-12), "kinetic_energy_rotational": np.zeros(len(t_obs)),
+        "coordination_number": np.full(len(t_obs), 5.5),
+    }
+    tws = np.array([0.0, 0.02, 0.04])
+    lags = np.logspace(-6, np.log10(duration), 40)
+    layout = {"waiting_times": tws, "lags": lags, "lag_steps": np.round(lags / 1e-6).astype(np.int64),
+              "per_particle_lags": np.array([0.01]), "body_point_radius": D / 2}
+    t_fr = np.arange(frames if with_frames else 0) * frame_interval
+    s_fr = np.round(t_fr / 1e-6).astype(np.int64)
+    side = 10 * D
+    base = np.column_stack([rng.uniform(D / 2, side - D / 2, n), rng.uniform(D / 2, side - D / 2, n),
+                            rng.uniform(D / 2, 8 * D, n)])
+    w = amplitude * np.sin(omega_c * t_fr)
+    wv = amplitude * omega_c * np.cos(omega_c * t_fr)
+    frames = len(t_fr)
+    jitter = 0.01 * D * rng.standard_normal((frames, n, 3))
+    pos = base[None] + jitter
+    pos[..., 2] += w[:, None]
+    vel = 1e-3 * rng.standard_normal((frames, n, 3))
+    vel[..., 2] += wv[:, None]
+    spin = rng.normal(0, 50.0, (n, 3)) if xmu > 0 else np.zeros((n, 3))
+    omega = np.broadcast_to(spin, (frames, n, 3))
+    # exact orientations for a constant spin
+    ang = np.linalg.norm(spin, axis=1)
+    axis = np.divide(spin, ang[:, None], out=np.zeros_like(spin), where=ang[:, None] > 0)
+    half = 0.5 * ang[None, :] * t_fr[:, None]
+    quat = np.concatenate([np.cos(half)[..., None], np.sin(half)[..., None] * axis[None]], axis=2)
+    offset = np.column_stack([np.zeros(frames), np.zeros(frames), w])
+    with TrajectoryWriter(os.path.join(directory, "trajectory.h5"), radius=np.full(n, D / 2),
+                          mass=np.full(n, 1600 * np.pi * D**3 / 6), config=cfg,
+                          msd_layout=layout if with_msd else None) as writer:
+        for k in range(len(t_obs)):
+            writer.write_observables(int(s_obs[k]), float(t_obs[k]), {name: v[k] for name, v in observables.items()})
         if with_msd:
-            m = obs.create_group("msd")
-            tws = np.array([0.0, 0.02, 0.04])
-            lags = np.logspace(-6, np.log10(duration), 40)
-            m["waiting_times"] = tws
-            m["lags"] = lags
-            m["lag_steps"] = np.round(lags / 1e-6).astype(np.int64)
-            m["packing_fraction"] = np.interp(tws, t_obs, phi)
             cage = (0.02 * D) ** 2 / (1 + tws / 0.02)
             trans = np.stack([model_msd(lags, c, diffusion=1e-12) for c in cage])
             trans[tws[:, None] + lags[None, :] > duration + 1e-12] = np.nan
-            m["translational"] = trans * (1 + 0.05 * np.sin(omega_c * lags) ** 2)
-            m["translational_container"] = trans
-            if xmu > 0:
-                rot = 1e-4 * trans * (1 + lags / 1e-3)
-                m["rotational"] = rot
-                m["rotational_vector"] = 0.8 * rot
-                m["body_point"] = 0.6 * rot
-            else:
-                for k in ("rotational", "rotational_vector", "body_point"):
-                    m[k] = np.zeros_like(trans)
-            m.attrs["body_point_radius"] = D / 2
-            pp = m.create_group("per_particle")
-            pp["lags"] = np.array([0.01])
-            for k in ("translational", "translational_container", "rotational", "rotational_vector", "body_point"):
-                pp[k] = np.full((len(tws), 1, n), np.nan)
-        part = f.create_group("particles/all")
-        t_fr = np.arange(frames if with_frames else 0) * frame_interval
-        s_fr = np.round(t_fr / 1e-6).astype(np.int64)
-        side = 10 * D
-        base = np.column_stack([rng.uniform(D / 2, side - D / 2, n), rng.uniform(D / 2, side - D / 2, n),
-                                rng.uniform(D / 2, 8 * D, n)])
-        w = amplitude * np.sin(omega_c * t_fr)
-        wv = amplitude * omega_c * np.cos(omega_c * t_fr)
-        frames = len(t_fr)
-        jitter = 0.01 * D * rng.standard_normal((frames, n, 3))
-        pos = base[None] + jitter
-        pos[..., 2] += w[:, None]
-        vel = 1e-3 * rng.standard_normal((frames, n, 3))
-        vel[..., 2] += wv[:, None]
-        spin = rng.normal(0, 50.0, (n, 3)) if xmu > 0 else np.zeros((n, 3))
-        omega = np.broadcast_to(spin, (frames, n, 3)).copy()
-        # exact orientations for a constant spin
-        ang = np.linalg.norm(spin, axis=1)
-        axis = np.divide(spin, ang[:, None], out=np.zeros_like(spin), where=ang[:, None] > 0)
-        half = 0.5 * ang[None, :] * t_fr[:, None]
-        quat = np.concatenate([np.cos(half)[..., None], np.sin(half)[..., None] * axis[None]], axis=2)
-        box = part.create_group("box")
-        box.attrs["dimension"] = 3
-        _element(box, "edges", s_fr, t_fr, np.tile([side, side, 20 * D], (frames, 1)), "m")
-        _element(box, "offset", s_fr, t_fr, np.column_stack([np.zeros(frames), np.zeros(frames), w]), "m")
-        _element(part, "position", s_fr, t_fr, pos, "m")
-        _element(part, "velocity", s_fr, t_fr, vel, "m s-1")
-        _element(part, "angular_velocity", s_fr, t_fr, omega, "s-1")
-        _element(part, "orientation", s_fr, t_fr, quat, "")
-        part.create_dataset("radius", data=np.full(n, D / 2)).attrs["unit"] = "m"
-        part.create_dataset("mass", data=np.full(n, 1600 * np.pi * D**3 / 6)).attrs["unit"] = "kg"
-        part.create_dataset("id", data=np.arange(n))
-        params = f.create_group("parameters")
-        params.attrs["config_toml"] = cfg.to_toml()
+            rot = 1e-4 * trans * (1 + lags / 1e-3) if xmu > 0 else np.zeros_like(trans)
+            writer.write_msd({"translational": trans * (1 + 0.05 * np.sin(omega_c * lags) ** 2),
+                              "translational_container": trans, "rotational": rot,
+                              "rotational_vector": 0.8 * rot, "body_point": 0.6 * rot},
+                             packing_fraction=np.interp(tws, t_obs, phi))
+        for k in range(frames):
+            writer.write_frame(int(s_fr[k]), float(t_fr[k]), position=pos[k], velocity=vel[k],
+                               angular_velocity=omega[k], orientation=quat[k],
+                               box_edges=[side, side, 20 * D], box_offset=offset[k])
     return str(directory)
 
 

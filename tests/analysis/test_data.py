@@ -77,16 +77,16 @@ def test_horizontal_shaking_container_frame_msd_from_frames_equals_the_on_the_fl
     the on-the-fly MSD does (frames at every step: the lags are the same)."""
     from taichigran.analysis import RunData
     from taichigran.analysis.msd import container_frame, msd_from_frames
-    from taichigran.config import Config
     from taichigran.run.runner import Run
 
+    from support.tiny_run import tiny_config
+
     dt = 1e-6
-    cfg = Config().replace({
-        "particles.count": 60, "box.size": [8e-4, 8e-4, 8e-4], "run.dt": dt, "run.threads": 1,
-        "settle.max_time": 0.2, "shaking.kind": "horizontal", "shaking.amplitude": 2e-5, "shaking.frequency": 200.0,
+    cfg = tiny_config({
+        "shaking.kind": "horizontal", "shaking.amplitude": 2e-5, "shaking.frequency": 200.0,
         "shaking.duration": 300 * dt, "output.frame_interval": dt, "output.observable_interval": 0.0,
         "output.msd_waiting_times": [0.0, 100 * dt], "output.msd_per_particle_lags": [50 * dt],
-        "output.msd_lags_per_decade": 6, "output.checkpoint_every": 0.0, "output.analyze": False})
+        "output.msd_lags_per_decade": 6})
     Run.create(cfg, tmp_path / "run", quiet=True).execute()
     run = RunData(tmp_path / "run")
     fr = run.frames(fields=())

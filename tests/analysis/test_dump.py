@@ -14,7 +14,7 @@ def frames_only_run(make_run):
     """A run whose packing fractions and MSD the analysis computes from its frames (as for a dump)."""
     run = make_run("run", with_msd=False)
     with h5py.File(f"{run}/trajectory.h5", "a") as f:
-        for d in ("centers", "surfaces", "bulk"):
+        for d in ("centers", "surfaces", "bulk", "core"):
             del f[f"observables/packing_fraction_{d}"]
     return run
 

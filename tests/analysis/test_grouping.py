@@ -38,7 +38,7 @@ def test_ensembles_of_the_same_label_are_told_apart_by_the_values_they_differ_in
 def test_a_run_is_read_with_its_msd_and_packing_fractions(make_run):
     on_the_fly = load_run(make_run("otf"))
     assert on_the_fly.msd.source == "on-the-fly" and on_the_fly.notes == []
-    assert set(on_the_fly.phi) == {"centers", "surfaces", "bulk"}
+    assert set(on_the_fly.phi) == {"centers", "surfaces", "bulk", "core"}
     assert on_the_fly.diameter == 2 * np.mean(on_the_fly.data.radius)
     frames_only = load_run(make_run("frames", with_msd=False, frames=16))
     assert frames_only.msd.source == "frames"

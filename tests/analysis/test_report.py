@@ -123,7 +123,7 @@ def test_a_one_layer_bed_reports_nan_phi_with_a_reason_and_no_warning(make_run, 
 
     run = make_run("one_layer", with_msd=False)
     with h5py.File(os.path.join(run, "trajectory.h5"), "a") as f:
-        for d in ("centers", "surfaces", "bulk"):
+        for d in ("centers", "surfaces", "bulk", "core"):
             del f[f"observables/packing_fraction_{d}"]
         pos = f["particles/all/position/value"]
         flat = pos[...]

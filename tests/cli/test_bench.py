@@ -76,7 +76,7 @@ def test_bench_from_a_lammps_data_file_in_each_order_and_after_shaking(tmp_path)
 
     import numpy as np
 
-    from taichigran.config import Config
+    from support.tiny_run import tiny_config
 
     rng = np.random.default_rng(4)
     side = 8e-4
@@ -84,7 +84,7 @@ def test_bench_from_a_lammps_data_file_in_each_order_and_after_shaking(tmp_path)
     radius = np.full(60, 7e-5)
     state = dict(position=grid[rng.permutation(64)[:60]], velocity=np.zeros((60, 3)), angular_velocity=np.zeros((60, 3)),
                  radius=radius, mass=1600.0 * 4.0 / 3.0 * math.pi * radius**3)
-    cfg = Config().replace({"particles.count": 60, "box.size": [side] * 3})
+    cfg = tiny_config()  # 60 spheres in the 0.8 mm box
     lmp_io.write_data(tmp_path / "bed.data", state, cfg, box=[[0.0, side]] * 3)
     for order in ("shuffled", "as-is"):
         result, stdout = run_bench(tmp_path, "--from", str(tmp_path / "bed.data"), "--order", order, "--xmu", "0",
@@ -97,7 +97,10 @@ def test_bench_from_a_lammps_data_file_in_each_order_and_after_shaking(tmp_path)
         # shaken 2 steps of 1e-6 s, continued at the bench's 1e-7 s from 20 steps on its clock
         assert after["steps_run"] == [20 + WARMUP + STEPS]  # one round
         assert after["round_ratios"] == [pytest.approx(after["ms_per_step"] / case["ms_per_step"])]
-        assert after["rebuilds_while_timed"] >= 0 and case["rebuilds_while_timed"] >= 0
+        # the list is rebuilt in the untimed steps after each new state (set, continued, re-sorted);
+        # in the timed ones no sphere moves half a skin (2.1 um) relative to the walls: the free
+        # spheres fall < 1 nm in those 4.5 us, the walls move < 0.1 um
+        assert after["rebuilds_while_timed"] == 0 and case["rebuilds_while_timed"] == 0
         assert ("resorted_ms_per_step" in after) == (order == "shuffled")  # as-is: the reordering is off
         assert f"order {order}" in stdout and "after 2e-06 s of shaking" in stdout
         assert "shaking the bed 2e-06 s" in stdout  # once per packing and order: then cached

@@ -14,7 +14,7 @@ import pytest
 from taichigran.cli import main
 from taichigran.io.h5md import TrajectoryReader, open_readonly
 
-from support.tiny_run import TINY, write_tiny
+from support.tiny_run import write_tiny
 
 
 def snapshot(folder):
@@ -106,7 +106,7 @@ def test_unwritable_output_dir(tmp_path, capsys):
 def test_corrupt_files_in_resume_export_and_initial_from(tmp_path, capsys, old_run):
     run_dir = tmp_path / "broken"
     run_dir.mkdir()
-    (run_dir / "config.toml").write_text(TINY.format(duration=1e-3, checkpoint_every=0))
+    write_tiny(run_dir, duration=1e-3, name="config.toml")
     (run_dir / "checkpoint.h5").write_bytes(b"\x89HDF\r\n\x1a\n" + b"\0" * 64)  # truncated HDF5
     (run_dir / "trajectory.h5").write_bytes(b"garbage")
     code, _, err = run_cli(capsys, "resume", run_dir)

@@ -13,12 +13,13 @@ import json
 import os
 import shutil
 
-import h5py
 import numpy as np
 import pytest
 from PIL import Image
 
 from taichigran.cli import main
+
+from support.hdf5 import h5_tree
 
 PRESET = """
 [particles]
@@ -69,11 +70,8 @@ def _snapshot(folder):
 def _trajectory_digest(path):
     """SHA-256 of every dataset's values in a trajectory (names in order)."""
     h = hashlib.sha256()
-    with h5py.File(path, "r", locking=False) as f:
-        def visit(name, obj):
-            if isinstance(obj, h5py.Dataset):
-                h.update(name.encode() + np.ascontiguousarray(obj[()]).tobytes())
-        f.visititems(visit)
+    for name, value in h5_tree(path).items():
+        h.update(name.encode() + np.ascontiguousarray(value).tobytes())
     return h.hexdigest()
 
 

@@ -14,24 +14,10 @@ from taichigran.cli import main
 from taichigran.config import load_preset
 from taichigran.run.runner import Run
 
-PRESET = """
-[particles]
-count = 60
-[box]
-size = [8e-4, 8e-4, 8e-4]
-[run]
-dt = 1e-6
-threads = 1
-[settle]
-max_time = 0.2
-[output]
-frame_interval = 5e-4
-observable_interval = 5e-4
-msd_waiting_times = [0.0]
-msd_per_particle_lags = [5e-4]
-checkpoint_every = 0.0
-analyze = false
-"""
+from support.tiny_run import tiny_toml
+
+PRESET = tiny_toml({"output.frame_interval": 5e-4, "output.observable_interval": 5e-4,
+                    "output.msd_waiting_times": [0.0], "output.msd_per_particle_lags": [5e-4]})
 
 MOTION = textwrap.dedent('''
     import math

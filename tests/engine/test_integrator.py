@@ -7,19 +7,12 @@ import pytest
 
 from taichigran import Simulation
 from support.engine_cases import small_config
+from support.quaternions import quat_mul
 
 
 def axis_angle_quaternion(axis, angle):
     """Unit quaternion (w, x, y, z) of the rotation by `angle` [rad] about the unit vector `axis`."""
     return np.concatenate([[math.cos(0.5 * angle)], math.sin(0.5 * angle) * np.asarray(axis)])
-
-
-def quat_mul(a, b):
-    """Hamilton product a * b of quaternions (w, x, y, z)."""
-    w1, x1, y1, z1 = a
-    w2, x2, y2, z2 = b
-    return np.array([w1 * w2 - x1 * x2 - y1 * y2 - z1 * z2, w1 * x2 + x1 * w2 + y1 * z2 - z1 * y2,
-                     w1 * y2 - x1 * z2 + y1 * w2 + z1 * x2, w1 * z2 + x1 * y2 - y1 * x2 + z1 * w2])
 
 
 @pytest.mark.parametrize("omega_norm", [3.0e3, 3.0e6])  # the Taylor branch, and the trigonometric one

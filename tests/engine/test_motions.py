@@ -11,7 +11,7 @@ import taichi as ti
 
 from taichigran import Simulation
 from taichigran.engine.motions import BUILT_IN
-from support.engine_cases import small_config, sphere_mass
+from support.engine_cases import small_config
 from support.small_box import small_box
 
 KINDS = {

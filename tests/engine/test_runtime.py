@@ -4,9 +4,9 @@ import os
 import subprocess
 import sys
 
-import h5py
 import numpy as np
 
+from support.hdf5 import h5_tree
 from support.tiny_run import write_tiny
 
 
@@ -20,19 +20,12 @@ def run(folder, out, quick, **env_over):
     return (out / "log.txt").read_text(), proc.stderr
 
 
-def particle_data(path):
-    out = {}
-    with h5py.File(path, "r") as f:
-        f["particles"].visititems(lambda name, obj: out.__setitem__(name, obj[()]) if isinstance(obj, h5py.Dataset) else None)
-    return out
-
-
 def test_quick_compilation_gives_bitwise_the_same_trajectory(tmp_path):
     write_tiny(tmp_path)
     log_full, _ = run(tmp_path, tmp_path / "full", quick=False)
     log_quick, _ = run(tmp_path, tmp_path / "quick", quick=True)
     assert "TAICHIGRAN_QUICK_COMPILE is set" in log_quick and "TAICHIGRAN_QUICK_COMPILE" not in log_full
-    full, quick = particle_data(tmp_path / "full" / "trajectory.h5"), particle_data(tmp_path / "quick" / "trajectory.h5")
+    full, quick = h5_tree(tmp_path / "full" / "trajectory.h5", "particles"), h5_tree(tmp_path / "quick" / "trajectory.h5", "particles")
     assert full.keys() == quick.keys() and "all/position/value" in full
     for name in full:
         assert np.array_equal(full[name], quick[name]), name
@@ -49,8 +42,8 @@ def test_a_locked_offline_cache_is_skipped_quietly(tmp_path):
     run(tmp_path, tmp_path / "free", quick=True, TI_OFFLINE_CACHE_FILE_PATH=str(free))
     _, err = run(tmp_path, tmp_path / "locked", quick=True, TI_OFFLINE_CACHE_FILE_PATH=str(locked))
     assert "Lock" not in err and "[W " not in err, err[-2000:]
-    a = particle_data(tmp_path / "free" / "trajectory.h5")
-    b = particle_data(tmp_path / "locked" / "trajectory.h5")
+    a = h5_tree(tmp_path / "free" / "trajectory.h5", "particles")
+    b = h5_tree(tmp_path / "locked" / "trajectory.h5", "particles")
     assert a.keys() == b.keys() and "all/position/value" in a
     for name in a:
         assert np.array_equal(a[name], b[name]), name

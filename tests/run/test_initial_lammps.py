@@ -18,34 +18,19 @@ from taichigran.io.lammps.run import _import_lammps
 from taichigran.run.initial import load_initial_state
 from taichigran.run.runner import Run
 
+from support.tiny_run import tiny_config, tiny_toml
+
 needs_lammps = pytest.mark.skipif(not lmp_io.lammps_available(), reason=lmp_io.INSTALL_HINT)
 
 L = 8e-4  # [m] the container's edge
-TOML = """
-[particles]
-count = 60
-[box]
-size = [0.0008, 0.0008, 0.0008]
-[run]
-dt = 1e-6
-threads = 1
-[shaking]
-duration = 0.0002
-[output]
-frame_interval = 0.0001
-observable_interval = 0.0001
-msd_waiting_times = [0.0]
-msd_per_particle_lags = [0.0001]
-analyze = false
-"""
+TINY = {"shaking.duration": 2e-4, "output.frame_interval": 1e-4, "output.observable_interval": 1e-4,
+        "output.msd_waiting_times": [0.0], "output.msd_per_particle_lags": [1e-4]}
+LEFT_AT_DEFAULT = ("settle.max_time", "output.checkpoint_every")  # of support.tiny_run: this file's runs use the defaults
+TOML = tiny_toml(TINY, without=LEFT_AT_DEFAULT)
 
 
 def tiny(**over) -> Config:
-    base = {"particles.count": 60, "box.size": [L, L, L], "run.dt": 1e-6, "run.threads": 1,
-            "shaking.duration": 2e-4, "output.frame_interval": 1e-4, "output.observable_interval": 1e-4,
-            "output.msd_waiting_times": [0.0], "output.msd_per_particle_lags": [1e-4], "output.analyze": False}
-    base.update(over)
-    return Config().replace(base)
+    return tiny_config({**TINY, **over}, without=LEFT_AT_DEFAULT)
 
 
 @pytest.fixture(scope="module")

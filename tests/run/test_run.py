@@ -12,19 +12,14 @@ from taichigran.run.directory import RunDirectoryLock
 from taichigran.run.runner import Run
 
 from support.quaternions import rotation_matrix
-from support.run_cases import h5_tree
+from support.hdf5 import h5_tree
+from support.tiny_run import tiny_config
 
 
 def tiny(**over) -> Config:
-    """60 spheres in a 0.8 mm box, dt 1e-6 s, 3,000 shaking steps."""
-    base = {
-        "particles.count": 60, "box.size": [8e-4, 8e-4, 8e-4], "run.dt": 1e-6, "run.threads": 1,
-        "shaking.duration": 3e-3, "settle.max_time": 0.2, "output.frame_interval": 5e-4,
-        "output.observable_interval": 2e-4, "output.msd_waiting_times": [0.0, 1e-3],
-        "output.msd_per_particle_lags": [5e-4], "output.checkpoint_every": 0.0, "output.analyze": False,
-    }
-    base.update(over)
-    return Config().replace(base)
+    """The tiny system (support.tiny_run), 3,000 shaking steps."""
+    return tiny_config({"shaking.duration": 3e-3, "output.frame_interval": 5e-4, "output.observable_interval": 2e-4,
+                        "output.msd_waiting_times": [0.0, 1e-3], "output.msd_per_particle_lags": [5e-4], **over})
 
 
 def assert_same_trajectory(a, b):

@@ -15,27 +15,11 @@ from taichigran.io.checkpoint import load_checkpoint
 from taichigran.io.h5md import TrajectoryReader
 from taichigran.run.runner import Run
 
+from support.tiny_run import tiny_toml
+
 # the tiny run of tests/run/test_run.py (its compiled engine is in the offline cache)
-PRESET = """
-[particles]
-count = 60
-[box]
-size = [8e-4, 8e-4, 8e-4]
-[run]
-dt = 1e-6
-threads = 1
-[shaking]
-duration = 3e-3
-[settle]
-max_time = 0.2
-[output]
-frame_interval = 5e-4
-observable_interval = 2e-4
-msd_waiting_times = [0.0, 1e-3]
-msd_per_particle_lags = [5e-4]
-checkpoint_every = 0.0
-analyze = false
-"""
+PRESET = tiny_toml({"shaking.duration": 3e-3, "output.frame_interval": 5e-4, "output.observable_interval": 2e-4,
+                    "output.msd_waiting_times": [0.0, 1e-3], "output.msd_per_particle_lags": [5e-4]})
 
 CODE = textwrap.dedent('''
     import math

@@ -1,4 +1,4 @@
-"""Reference quaternion algebra (numpy) for the run tests: unit quaternions (w, x, y, z)."""
+"""Reference quaternion algebra (numpy) for the tests: quaternions (w, x, y, z), arrays (..., 4)."""
 
 import numpy as np
 

@@ -5,25 +5,13 @@ from __future__ import annotations
 
 import math
 
-import h5py
 import numpy as np
 
 from taichigran.config import Config
 
+from .hdf5 import h5_tree
+
 L = 8e-4  # [m] the container's edge
-
-
-def h5_tree(path) -> dict:
-    """Every dataset of an HDF5 file: name -> array."""
-    out = {}
-
-    def visit(name, obj):
-        if isinstance(obj, h5py.Dataset):
-            out[name] = obj[...]
-
-    with h5py.File(path, "r") as f:
-        f.visititems(visit)
-    return out
 
 
 def lammps_shuffled_run(folder, monkeypatch, policy) -> dict:

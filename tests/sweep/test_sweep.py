@@ -11,7 +11,6 @@ import subprocess
 import sys
 import time
 
-import h5py
 import numpy as np
 import pytest
 
@@ -21,27 +20,13 @@ from taichigran.analysis.report import analyze  # noqa: E402
 from taichigran.io.h5md import TrajectoryReader  # noqa: E402
 from taichigran.sweep.analysis import expand_run_dirs, member_dirs  # noqa: E402
 
-TINY = """
-[particles]
-count = 60
-[box]
-size = [0.0008, 0.0008, 0.0008]
-[shaking]
-amplitude = 3e-5
-duration = 0.005
-[settle]
-max_time = 0.2
-ke_threshold = 1.0
-[run]
-dt = 1e-6
-[output]
-frame_interval = 0.001
-observable_interval = 0.0005
-msd_waiting_times = [0.0, 0.001]
-msd_per_particle_lags = [0.001]
-checkpoint_every = 0.0
-analyze = false
-"""
+from support.hdf5 import h5_tree  # noqa: E402
+from support.tiny_run import tiny_toml  # noqa: E402
+
+TINY = tiny_toml({"shaking.amplitude": 3e-5, "shaking.duration": 0.005, "settle.ke_threshold": 1.0,
+                  "output.frame_interval": 0.001, "output.observable_interval": 0.0005,
+                  "output.msd_waiting_times": [0.0, 0.001], "output.msd_per_particle_lags": [0.001]},
+                 without=("run.threads",))
 
 GOOD = """
 [sweep]
@@ -85,15 +70,8 @@ def run_cmd(preset, out, *sets):
     return subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
 
 
-def datasets(path) -> dict:
-    out = {}
-    with h5py.File(path, "r") as f:
-        f.visititems(lambda name, obj: out.__setitem__(name, obj[...]) if isinstance(obj, h5py.Dataset) else None)
-    return out
-
-
 def assert_same_trajectory(a, b):
-    ta, tb = datasets(a), datasets(b)
+    ta, tb = h5_tree(a), h5_tree(b)
     assert ta.keys() == tb.keys()
     for k in ta:
         assert ta[k].shape == tb[k].shape, k
@@ -131,9 +109,9 @@ def test_members_are_bitwise_the_runs_made_one_by_one(sweep_a):
         assert status(member)["state"] == "done"
         assert_same_trajectory(root / f"solo_{a:g}_{s}" / "trajectory.h5", member / "trajectory.h5")
     # the four differ from each other: seeds and amplitudes reached the runs
-    first = datasets(out / "bed_amplitude-2e-05_seed-1" / "trajectory.h5")
+    first = h5_tree(out / "bed_amplitude-2e-05_seed-1" / "trajectory.h5")
     for a, s in BED[1:]:
-        other = datasets(out / f"bed_amplitude-{a:g}_seed-{s}" / "trajectory.h5")
+        other = h5_tree(out / f"bed_amplitude-{a:g}_seed-{s}" / "trajectory.h5")
         assert not np.array_equal(first["particles/all/position/value"], other["particles/all/position/value"])
 
 
