@@ -33,9 +33,9 @@ def insert_particles(sim) -> None:
     lo = (0.0, 0.0, 0.0)
     hi = (sim.box[0], sim.box[1], sim.lid_height)
     if sim.cfg.settle.placement == "overlapping":
-        pos, _ = insertion.relax_overlaps(insertion.uniform_positions(radii, lo, hi, sim._rng), radii, lo, hi)
+        pos, _ = insertion.relax_overlaps(insertion.uniform_positions(radii, lo, hi, sim.rng), radii, lo, hi)
     else:
-        pos = insertion.random_positions(radii, lo, hi, sim._rng)
+        pos = insertion.random_positions(radii, lo, hi, sim.rng)
     order = insertion.spatial_order(pos, 2 * radii.max())
     sim.set_state(position=pos[order], velocity=np.zeros((sim.n, 3)), angular_velocity=np.zeros((sim.n, 3)),
                   radius=radii[order], mass=mass[order])
@@ -103,4 +103,4 @@ def start_shaking(sim) -> None:
             f"the bed reaches z = {top:.4g} m, above the lid at box.size[2] = {sim.box[2]:.4g} m: "
             "too many particles for the box, or not settled"
         )
-    sim._start_shaking_clock(float(sim.box[2]))
+    sim.start_shaking_clock(float(sim.box[2]))
