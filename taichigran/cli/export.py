@@ -1,4 +1,5 @@
-"""``taichigran export RUN --format F``: a run's frames as a LAMMPS dump, extended XYZ or GSD."""
+"""``taichigran export RUN --format F``: a run's frames as a LAMMPS dump (also one for MDAnalysis),
+extended XYZ or GSD."""
 
 from __future__ import annotations
 
@@ -7,7 +8,7 @@ import os
 from ..errors import ExitCode, InputError
 
 NAME = "export"
-HELP = "write a run's frames as a LAMMPS dump, extended XYZ or GSD (OVITO opens all three)"
+HELP = "write a run's frames as a LAMMPS dump, extended XYZ or GSD (OVITO opens all three; MDAnalysis its own dump)"
 
 
 def add_arguments(p) -> None:
@@ -52,5 +53,8 @@ def run(args) -> int:
         out = args.out or os.path.join(os.path.dirname(os.path.abspath(tr.path)), "trajectory" + FORMATS[args.format])
         count = export_trajectory(tr, frames, out, args.format,
                                   track=lambda items, what: track(items, what, quiet=args.quiet))
+        dt = tr.config().run.dt if args.format == "lammps-dump-mdanalysis" else None
     print(f"exported {count} frame(s) of {tr.path} -> {out} ({args.format})")
+    if dt is not None:  # MDAnalysis' LAMMPSDUMP reader takes the time as step * dt [ps]
+        print(f"open it with MDAnalysis.Universe({out!r}, dt={dt * 1e12:.12g})  (dt in ps; Angstrom, ps)")
     return ExitCode.OK

@@ -3,14 +3,19 @@
 - ``lammps-dump``: LAMMPS ``dump custom`` text (:func:`taichigran.io.dump.write_dump`); OVITO
   maps id, x y z, radius, vx vy vz, omegax omegay omegaz and quatw quati quatj quatk to Particle
   Identifier, Position, Radius, Velocity, Angular Velocity and Orientation, the box to the cell.
+- ``lammps-dump-mdanalysis``: the same dump for MDAnalysis' own ``LAMMPSDUMP`` reader
+  (:func:`taichigran.io.mdanalysis.write_dump_for_mdanalysis`): no ``ITEM: TIME`` (which that
+  reader cannot parse), MDAnalysis' units (Angstrom, ps); MDAnalysis opens ``.lammpsdump`` by
+  its extension.
 - ``xyz``: extended XYZ (:func:`taichigran.io.xyz.write_xyz`), the same properties for OVITO
   and ASE.
 - ``gsd``: HOOMD-blue's GSD (:func:`taichigran.io.gsd.write_gsd`), for OVITO, freud, MDAnalysis
   and HOOMD; needs the ``gsd`` package.
 
-Every format gets, per frame, the step and shaking time, the container at its offset (its motion
-makes the cell move), and per particle the LAMMPS-style id (taichigran id + 1), position, radius,
-velocity, angular velocity and orientation (and for GSD the mass).
+Every format gets, per frame, the step and shaking time (the MDAnalysis dump: the step only), the
+container at its offset (its motion makes the cell move), and per particle the LAMMPS-style id
+(taichigran id + 1), position, radius, velocity, angular velocity and orientation (and for GSD
+the mass); SI units except in the MDAnalysis dump.
 """
 
 from __future__ import annotations
@@ -20,7 +25,7 @@ import os
 from ..errors import InputError
 
 #: format name -> default file extension
-FORMATS = {"lammps-dump": ".dump", "xyz": ".xyz", "gsd": ".gsd"}
+FORMATS = {"lammps-dump": ".dump", "lammps-dump-mdanalysis": ".lammpsdump", "xyz": ".xyz", "gsd": ".gsd"}
 
 
 def trajectory_frames(tr, indices):
@@ -40,6 +45,10 @@ def writer(fmt: str):
         from .dump import write_dump
 
         return write_dump
+    if fmt == "lammps-dump-mdanalysis":
+        from .mdanalysis import write_dump_for_mdanalysis
+
+        return write_dump_for_mdanalysis
     if fmt == "xyz":
         from .xyz import write_xyz
 

@@ -17,6 +17,12 @@ MDAnalysis' units::
 Positions are the lab frame of ``trajectory.h5`` (the container spans box_offset ..
 box_offset + dimensions[:3]); masses are in atomic mass units as MDAnalysis expects. Needs the
 ``MDAnalysis`` package (PyPI).
+
+Without taichigran at hand, :func:`write_dump_for_mdanalysis` (``taichigran export RUN --format
+lammps-dump-mdanalysis``) writes a LAMMPS dump that MDAnalysis' own ``LAMMPSDUMP`` reader opens
+(``MDAnalysis.Universe("trajectory.lammpsdump", dt=DT_PS)``): that reader takes the time of a
+frame as step * dt and cannot parse ``ITEM: TIME``, so the dump has none, and it takes the
+numbers as they stand, so they are in MDAnalysis' units. This module needs no MDAnalysis for it.
 """
 
 from __future__ import annotations
@@ -130,3 +136,30 @@ def universe(source):
     u.add_TopologyAttr("masses", mass * AMU_PER_KG)
     u.load_new(path, format=reader_class())
     return u
+
+
+def dump_frame_for_mdanalysis(frame: dict) -> dict:
+    """A frame dict of :func:`taichigran.io.dump.write_dump` (SI units) in MDAnalysis' units and
+    without its time: position, box, radius [Angstrom], velocity [Angstrom/ps], angular_velocity
+    [1/ps]; step, id, type and orientation as they are (MDAnalysis' time is step * dt)."""
+    out = {key: value for key, value in frame.items() if key not in ("time", "mass")}
+    for key in ("position", "box", "radius"):
+        if out.get(key) is not None:
+            out[key] = np.asarray(out[key], dtype=float) * ANGSTROM_PER_M
+    if out.get("velocity") is not None:
+        out["velocity"] = np.asarray(out["velocity"], dtype=float) * VELOCITY_FACTOR
+    if out.get("angular_velocity") is not None:
+        out["angular_velocity"] = np.asarray(out["angular_velocity"], dtype=float) / PS_PER_S
+    return out
+
+
+def write_dump_for_mdanalysis(path, frames) -> None:
+    """Write frames (the dicts of :func:`taichigran.io.dump.write_dump`, SI units) as a LAMMPS
+    dump that MDAnalysis' ``LAMMPSDUMP`` reader opens: no ``ITEM: TIME``, lengths [Angstrom],
+    velocities [Angstrom/ps], angular velocities [1/ps] (:func:`dump_frame_for_mdanalysis`).
+    MDAnalysis then gives the time step * dt with the ``dt`` [ps] it is opened with, and
+    positions relative to the box's lower corner: the container frame, since the box is the
+    container at its offset."""
+    from .dump import write_dump
+
+    write_dump(path, (dump_frame_for_mdanalysis(f) for f in frames))

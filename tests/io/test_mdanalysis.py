@@ -50,3 +50,38 @@ def test_universe_holds_the_trajectory_in_mdanalysis_units(tmp_path):
 def test_universe_of_a_missing_trajectory_is_an_input_error(tmp_path):
     with pytest.raises(InputError, match="trajectory not found"):
         tg_mda.universe(tmp_path / "nothing")
+
+
+def test_mdanalysis_opens_the_dump_export_with_its_own_reader(tmp_path, capsys):
+    """``taichigran export --format lammps-dump-mdanalysis`` writes trajectory.lammpsdump, which
+    MDAnalysis opens by its extension with its own LAMMPSDUMP reader (it cannot parse ITEM:
+    TIME, so the file has none): positions relative to the container's corner, velocities,
+    the box, ids and steps in MDAnalysis' units, times = step * dt with the dt printed."""
+    from taichigran.cli import main
+    from taichigran.io.dump import read_dump
+
+    data = shaken_trajectory(tmp_path / "trajectory.h5")
+    assert main(["export", str(tmp_path), "--format", "lammps-dump-mdanalysis", "--quiet"]) == 0
+    out = tmp_path / "trajectory.lammpsdump"
+    hint = capsys.readouterr().out.strip().splitlines()[-1]
+    dt_ps = data["cfg"].run.dt * PS
+    assert hint == f"open it with MDAnalysis.Universe({str(out)!r}, dt={dt_ps:.12g})  (dt in ps; Angstrom, ps)"
+    assert "ITEM: TIME" not in out.read_text().splitlines()
+    u = mda.Universe(str(out), dt=dt_ps)
+    assert type(u.trajectory).__name__ == "DumpReader" and u.trajectory.n_frames == 4
+    n = len(data["radius"])
+    np.testing.assert_array_equal(u.atoms.ids, np.arange(1, n + 1))
+    for ts in u.trajectory:
+        k = ts.frame
+        container = data["position"][k] - data["box_offset"][k]  # MDAnalysis subtracts the box's lower corner
+        np.testing.assert_allclose(ts.positions, container * ANGSTROM, rtol=2e-7, atol=1e-7 * 8e-4 * ANGSTROM)
+        np.testing.assert_allclose(ts.velocities, data["velocity"][k] * ANGSTROM / PS, **FLOAT32)
+        np.testing.assert_allclose(ts.dimensions[:3], data["box_edges"][k] * ANGSTROM, **FLOAT32)
+        assert ts.data["step"] == data["step"][k]
+        assert ts.time == pytest.approx(data["time"][k] * PS, rel=1e-12)
+    u.trajectory.close()
+    # our own reader reads it back: no time, the radius and angular velocity in the same units
+    frames = read_dump(out)
+    assert all("time" not in f for f in frames)
+    np.testing.assert_allclose(frames[2]["radius"], data["radius"] * ANGSTROM, rtol=1e-15)
+    np.testing.assert_allclose(frames[2]["angular_velocity"], data["angular_velocity"][2] / PS, rtol=1e-15)
