@@ -295,8 +295,11 @@ def frames_from_lammps_dump(path, dt: float | None = None, time_origin_step: int
         raise InputError(f"LAMMPS dump {path}: the number of atoms changes between snapshots")
     steps = np.array([int(s["step"]) for s in snapshots], dtype=np.int64)
     if dt is None:
-        if not all("time" in s for s in snapshots):
-            raise InputError(f"LAMMPS dump {path} has no ITEM: TIME; give the time step dt [s]")
+        missing = sum("time" not in s for s in snapshots)
+        if missing:
+            which = "" if missing == len(snapshots) else f" in {missing} of its {len(snapshots)} snapshots"
+            raise InputError(f"LAMMPS dump {path} has no ITEM: TIME{which}: its times need the LAMMPS time step "
+                             "dt [s] (taichigran analyze --dt SECONDS)")
         times = np.array([float(s["time"]) for s in snapshots])
     else:
         if not dt > 0:

@@ -1,9 +1,12 @@
 """A LAMMPS dump file as a run of the report: :class:`DumpRun`, the frames of
 :func:`~taichigran.analysis.data.frames_from_lammps_dump` with the container motion added, read
 by :func:`taichigran.analysis.grouping.load_run` like a run directory (``taichigran analyze
-DUMP --dt DT``).
+DUMP``).
 
-A dump holds neither the container motion nor the recorded observables, so:
+The times [s] of the frames are the dump's own ``ITEM: TIME`` where every snapshot has one (a
+taichigran export: the shaking clock), else (step - first step) dt with the LAMMPS time step dt
+[s] given (``--dt``, which also overrides the dump's times). A dump holds neither the container
+motion nor the recorded observables, so:
 
 - the container offset w(t) [m] and velocity w'(t) [m/s] come from a given sinusoid
   (:class:`SinusoidalMotion`, w = A sin(2 pi f t + phase), MODEL.md section 3), else the offset
@@ -62,17 +65,17 @@ class DumpRun:
     """A LAMMPS dump read as a run (the reading side of :class:`~taichigran.analysis.data.RunData`
     that the report uses: frames, no observables, no config).
 
-    path: the dump file; dt [s]: the LAMMPS time step (times = (step - first step) dt);
+    path: the dump file; dt [s]: the LAMMPS time step (times = (step - first step) dt), or
+    None: the times of the dump's ``ITEM: TIME`` (InputError naming ``--dt`` without them);
     motion: a :class:`SinusoidalMotion` or None (read the offset from the box); box: the
     container at rest, bounds (3, 2) [m], or None (the dump's box); waiting_times [s] of the
     MSD computed from the frames, or None."""
 
-    def __init__(self, path, dt: float, motion: SinusoidalMotion | None = None, box=None, waiting_times=None):
+    def __init__(self, path, dt: float | None = None, motion: SinusoidalMotion | None = None, box=None,
+                 waiting_times=None):
         self.path = os.fspath(path)
         if not os.path.isfile(self.path):
             raise InputError(f"LAMMPS dump not found: {self.path}")
-        if dt is None:
-            raise InputError(f"{self.path} is a LAMMPS dump: its time step dt [s] is needed to turn steps into times")
         fr = frames_from_lammps_dump(self.path, dt=dt)
         self.directory = os.path.dirname(os.path.abspath(self.path))
         self.motion = motion

@@ -42,7 +42,9 @@ def add_arguments(p) -> None:
                    help="measured MSD(lag) drawn on Fig. 3, ratios in summary.json: a CSV file with the header lag_s,msd_m2 (SI units)")
     d = p.add_argument_group("LAMMPS dumps", "a dump has no container motion and no recorded observables: the "
                              "packing fractions and the MSD are computed from its snapshots")
-    d.add_argument("--dt", type=float, default=None, metavar="S", help="the LAMMPS time step [s] (required for dumps)")
+    d.add_argument("--dt", type=float, default=None, metavar="S",
+                   help="the LAMMPS time step [s]: times = (step - first step) dt (default: the dump's ITEM: TIME; "
+                        "needed for a dump without it)")
     d.add_argument("--amplitude", type=float, default=None, metavar="M",
                    help="container motion w = A sin(2 pi f t + phase): A [m] (default: w from the dump's box zlo)")
     d.add_argument("--frequency", type=float, default=None, metavar="HZ", help="f [Hz] of the container motion")
@@ -105,8 +107,6 @@ def dump_run(path, args):
     """The :class:`~taichigran.analysis.dump.DumpRun` of a dump file from the dump options."""
     from ..analysis.dump import DumpRun, SinusoidalMotion
 
-    if args.dt is None:
-        raise InputError(f"{path} is a LAMMPS dump: give its time step with --dt SECONDS")
     if (args.amplitude is None) != (args.frequency is None):
         raise InputError("the container motion needs both --amplitude and --frequency")
     motion = None if args.amplitude is None else SinusoidalMotion(args.amplitude, args.frequency, args.phase)

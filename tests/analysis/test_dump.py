@@ -1,4 +1,5 @@
-"""``taichigran analyze DUMP --dt DT``: a LAMMPS dump exported from a run is analysed as the run is."""
+"""``taichigran analyze DUMP``: a LAMMPS dump exported from a run is analysed as the run is, on the
+times of its ``ITEM: TIME`` or, for a dump without them, on the steps times ``--dt``."""
 
 import json
 
@@ -24,13 +25,25 @@ def summary_of(folder):
         return json.load(fh)["groups"][0]
 
 
+def without_times(dump, out):
+    """``dump`` without its ITEM: TIME lines (as LAMMPS writes a dump by default)."""
+    lines = dump.read_text().splitlines(keepends=True)
+    keep = [line for k, line in enumerate(lines) if line != "ITEM: TIME\n" and (k == 0 or lines[k - 1] != "ITEM: TIME\n")]
+    out.write_text("".join(keep))
+    return out
+
+
+@pytest.mark.parametrize("times", ["from the dump", "--dt"])
 @pytest.mark.parametrize("motion", [[], ["--amplitude", "2e-5", "--frequency", "100"]], ids=["box", "given"])
-def test_dump_analysis_agrees_with_the_run(make_run, tmp_path, capsys, motion):
+def test_dump_analysis_agrees_with_the_run(make_run, tmp_path, capsys, motion, times):
     run = frames_only_run(make_run)
     dump = tmp_path / "run.lammpstrj"
     assert main(["export", run, "--format", "lammps-dump", "--out", str(dump)]) == 0
     assert main(["analyze", run, "--figures", "phi,msd", "--out", str(tmp_path / "of_run")]) == 0
-    assert main(["analyze", str(dump), "--dt", "1e-6", "--waiting-times", WAITING_TIMES, "--figures", "phi,msd",
+    if times == "--dt":
+        dump = without_times(dump, tmp_path / "plain.lammpstrj")
+    dt = ["--dt", "1e-6"] if times == "--dt" else []
+    assert main(["analyze", str(dump), *dt, "--waiting-times", WAITING_TIMES, "--figures", "phi,msd",
                  "--out", str(tmp_path / "of_dump"), *motion]) == 0
     ours, theirs = summary_of(tmp_path / "of_run"), summary_of(tmp_path / "of_dump")
     for d in ("centers", "surfaces", "bulk"):
@@ -42,14 +55,27 @@ def test_dump_analysis_agrees_with_the_run(make_run, tmp_path, capsys, motion):
     assert (tmp_path / "of_dump" / "fig2_msd.png").is_file()
 
 
-def test_dump_needs_dt_and_dump_options_need_a_dump(make_run, tmp_path, capsys):
+def test_times_from_the_dump_and_from_dt_are_the_same(make_run, tmp_path):
+    from taichigran.analysis.dump import DumpRun
+
     run = frames_only_run(make_run)
     dump = tmp_path / "run.dump"
     assert main(["export", run, "--format", "lammps-dump", "--out", str(dump)]) == 0
+    own = DumpRun(dump).frame_times()
+    stepped = DumpRun(without_times(dump, tmp_path / "plain.dump"), dt=1e-6).frame_times()
+    assert len(own) > 3 and own[0] == 0.0
+    assert own == pytest.approx(stepped, rel=1e-12, abs=0)
+
+
+def test_a_dump_without_times_needs_dt_and_dump_options_need_a_dump(make_run, tmp_path, capsys):
+    run = frames_only_run(make_run)
+    exported = tmp_path / "run.dump"
+    assert main(["export", run, "--format", "lammps-dump", "--out", str(exported)]) == 0
+    dump = without_times(exported, tmp_path / "plain.dump")
     capsys.readouterr()
     assert main(["analyze", str(dump)]) == 2
     err = capsys.readouterr().err.strip()
-    assert len(err.splitlines()) == 1 and "--dt" in err and "LAMMPS dump" in err
+    assert len(err.splitlines()) == 1 and "--dt" in err and "has no ITEM: TIME" in err and "LAMMPS dump" in err
     assert main(["analyze", str(dump), "--dt", "1e-6", "--amplitude", "2e-5"]) == 2
     assert "--frequency" in capsys.readouterr().err
     assert main(["analyze", str(dump), "--dt", "1e-6", "--box", "0,1,0,1"]) == 2
