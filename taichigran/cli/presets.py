@@ -1,19 +1,37 @@
-"""``taichigran presets``: the bundled presets with N, simulated time and estimated wall time."""
+"""``taichigran presets``: the bundled presets with N, simulated time and estimated wall time;
+``--copy DIR``: a copy of every bundled preset and sweep file, to edit."""
 
 from __future__ import annotations
+
+import os
 
 from ..errors import ExitCode, InputError
 from ..ui import format_seconds
 
 NAME = "presets"
-HELP = "list the bundled presets with N, simulated and estimated wall time"
+HELP = "list the bundled presets with N, simulated and estimated wall time; --copy DIR copies them to edit"
 
 
 def add_arguments(p) -> None:
-    pass
+    p.add_argument("--copy", metavar="DIR", default=None,
+                   help="copy every bundled preset and sweep file into DIR (created; nothing is overwritten), to edit")
+
+
+def copy(folder) -> int:
+    """``--copy DIR``: the bundled presets and sweep files copied into DIR, one line saying so."""
+    from ..config import copy_presets, is_sweep_file
+
+    written = copy_presets(folder)
+    sweeps = sum(is_sweep_file(p) for p in written)
+    folder = os.path.dirname(written[0])
+    print(f"copied {len(written) - sweeps} presets and {sweeps} sweep files to {folder}; edit them there and run "
+          f"one by its path, e.g. taichigran run {os.path.join(folder, 'quick.toml')}")
+    return ExitCode.OK
 
 
 def run(args) -> int:
+    if args.copy is not None:
+        return copy(args.copy)
     from ..config import bundled_presets, load_preset, presets_dir
     from ..run.plan import Plan, seconds_per_step
 
@@ -44,4 +62,5 @@ def run(args) -> int:
     Console(width=max(110, Console().width)).print(table)
     if last_valid is not None:
         print(f"simulated = settling (estimated) + shaking; wall-time estimates: {seconds_per_step(last_valid)[1]}")
+    print("run one by its name (taichigran run quick); to edit them: taichigran presets --copy DIR")
     return ExitCode.OK

@@ -25,8 +25,8 @@ from .code import with_absolute_code_paths
 from .document import Config, config_from_toml, from_dict
 from .parsing import parse_override
 from .presets import (
-    TIMES_WITHIN_DURATION, bundled_presets, drop_times_beyond_duration, is_sweep_file, load_preset, presets_dir,
-    resolve_preset_path,
+    TIMES_WITHIN_DURATION, bundled_files, bundled_presets, copy_presets, drop_times_beyond_duration, is_sweep_file,
+    load_preset, not_found_hint, presets_dir, resolve_preset_path,
 )
 from .sections import (
     ARCHS, COMMON_SHAKING_KEYS, DEFAULT_SKIN, ENGINE_ARCHS, GRAVITY_KEYS, GRAVITY_SCHEDULES, HOOK_KINDS,
@@ -38,7 +38,7 @@ from .validation import validate
 __all__ = [
     "ARCHS", "COMMON_SHAKING_KEYS", "DEFAULT_SKIN", "ENGINE_ARCHS", "GRAVITY_KEYS", "GRAVITY_SCHEDULES", "HOOK_KINDS",
     "PACKING_DEFINITIONS", "SECTIONS", "TIMES_WITHIN_DURATION", "Box", "Config", "Contact", "Gravity", "Hook",
-    "Initial", "Neighbor", "Output", "Particles", "Run", "Settle", "Shaking", "Vectors", "Wall", "bundled_presets",
-    "config_from_toml", "drop_times_beyond_duration", "from_dict", "is_sweep_file", "load_preset", "parse_override",
-    "presets_dir", "resolve_preset_path", "validate", "with_absolute_code_paths",
+    "Initial", "Neighbor", "Output", "Particles", "Run", "Settle", "Shaking", "Vectors", "Wall", "bundled_files",
+    "bundled_presets", "config_from_toml", "copy_presets", "drop_times_beyond_duration", "from_dict", "is_sweep_file",
+    "load_preset", "not_found_hint", "parse_override", "presets_dir", "resolve_preset_path", "validate", "with_absolute_code_paths",
 ]

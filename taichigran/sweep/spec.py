@@ -54,7 +54,7 @@ try:
 except ModuleNotFoundError:  # Python 3.10
     import tomli as tomllib
 
-from ..config import Config, load_preset, resolve_preset_path
+from ..config import Config, load_preset, not_found_hint, resolve_preset_path
 from ..errors import InputError
 
 SWEEP_KEYS = ("description", "out")
@@ -111,7 +111,7 @@ def load_sweep(path, out_dir=None, threads: int | None = None) -> Sweep:
             raw = fh.read()
         data = tomllib.loads(raw.decode("utf-8"))
     except FileNotFoundError:
-        raise InputError(f"sweep file not found: {path}") from None
+        raise InputError(f"sweep file not found: {path} ({not_found_hint(path)})") from None
     except IsADirectoryError:
         raise InputError(f"sweep file is a directory: {path}") from None
     except UnicodeDecodeError:
