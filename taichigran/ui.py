@@ -149,7 +149,7 @@ class Progress:
             BarColumn(bar_width=28),
             TextColumn("t = {task.fields[t]:.4f} s"),
             TextColumn("{task.fields[rate]:>9} steps/s"),
-            TextColumn("phi = {task.fields[phi]}"),
+            TextColumn("phi core = {task.fields[phi]}"),
             TimeElapsedColumn(),
             TextColumn("ETA"),
             TimeRemainingColumn(),
@@ -167,8 +167,8 @@ class Progress:
         fields = {"t": t, "note": ""}
         if rate is not None:
             fields["rate"] = f"{rate:,.0f}"
-        if phi is not None:
-            fields["phi"] = f"{phi:.4f}"
+        if phi is not None:  # the box-independent packing fraction (model.packing: none above 1)
+            fields["phi"] = f"{phi:.4f}" if math.isfinite(phi) and phi <= 1 else "undefined"
         self._progress.update(self._task, completed=completed, **fields)
 
     def stop(self) -> None:

@@ -19,7 +19,7 @@ from ..model.msd import MSDResults
 from .data import RunData
 from .dump import DumpRun
 from .msd import msd_from_frames
-from .packing import UNDEFINED_REASONS, PackingFraction
+from .packing import EXCEEDS_ITS_VOLUME, OVERLAPPING, UNDEFINED_REASONS, PackingFraction, undefined_reason
 
 #: the packing-fraction definitions of ``/observables/packing_fraction_*``
 DEFINITIONS = PACKING_DEFINITIONS
@@ -76,7 +76,8 @@ class LoadedRun:
     """One run as the report uses it: ``phi`` maps a definition (:data:`DEFINITIONS`) to
     (time (T,) [s], value (T,)); ``msd`` the (r)MSD (on the fly, else from the frames) or None;
     ``diameter`` [m] the mean particle diameter; ``notes`` what was computed in place of what;
-    ``undefined`` maps a definition without a finite value to the reason (a one-layer bed)."""
+    ``undefined`` maps a definition without a value to report to the reason (a one-layer bed; a value above 1:
+    overlapping spheres)."""
 
     data: RunData
     label: str
@@ -148,15 +149,24 @@ def load_run(path, frame_fallback: bool = True) -> LoadedRun:
         pf = PackingFraction().compute(fr.position, fr.radius, fr.box)
         recorded = {d: (fr.time, getattr(pf, d)) for d in DEFINITIONS}
         run.notes.append("packing fractions computed from the frames (no /observables/packing_fraction_*)")
+    surfaces = recorded.get("surfaces", (None, None))[1]
     for d, (time, value) in recorded.items():
         t, v = np.asarray(time, float), np.atleast_1d(np.asarray(value, float)).reshape(-1)
         shaking = np.isfinite(t) & (t >= 0)
-        ok = shaking & np.isfinite(v)
+        same = surfaces is not None and np.shape(surfaces) == v.shape
+        reasons = [undefined_reason(d, v[k], surfaces[k] if same else None) if shaking[k] else None
+                   for k in range(len(v))]
+        ok = shaking & np.array([why is None for why in reasons], dtype=bool)
+        above = [why for why in reasons if why in (OVERLAPPING, EXCEEDS_ITS_VOLUME)]
         if ok.sum() >= 1:
             run.phi[d] = (t[ok], v[ok])
+            if above:  # a value above 1 is no packing fraction: those times are left out
+                run.notes.append(f"packing fraction ({d}) undefined at {len(above)} of {int(shaking.sum())} "
+                                 f"times, left out: {above[0]}")
         elif shaking.any():
-            run.undefined[d] = UNDEFINED_REASONS[d]
-            run.notes.append(f"packing fraction ({d}) undefined: {UNDEFINED_REASONS[d]}")
+            why = above[0] if above else UNDEFINED_REASONS[d]
+            run.undefined[d] = why
+            run.notes.append(f"packing fraction ({d}) undefined: {why}")
     msd = data.msd
     if msd is not None and msd.translational is not None and np.any(np.isfinite(msd.translational)):
         run.msd = msd

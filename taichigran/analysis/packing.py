@@ -12,15 +12,17 @@ import numpy as np
 
 from ..errors import InputError
 from ..model.packing import (
-    UNDEFINED_REASONS, frames_and_radius, packing_fraction_centers, packing_fraction_in_region,
-    packing_fraction_surfaces, packing_fractions, solid_fraction_profile, solid_volume_below,
+    EXCEEDS_ITS_VOLUME, OVERLAPPING, UNDEFINED_REASONS, frames_and_radius, packing_fraction_centers,
+    packing_fraction_in_region, packing_fraction_surfaces, packing_fractions, report_text, solid_fraction_profile,
+    solid_volume_below, undefined_reason,
 )
 from ..model.spheres import sphere_volume
 from ._base import Compute, new_axes, result
 
 __all__ = [
-    "UNDEFINED_REASONS", "PackingFraction", "SolidFractionProfile", "packing_fraction_centers",
-    "packing_fraction_in_region", "packing_fraction_surfaces", "solid_volume_below", "sphere_volume",
+    "EXCEEDS_ITS_VOLUME", "OVERLAPPING", "UNDEFINED_REASONS", "PackingFraction", "SolidFractionProfile",
+    "packing_fraction_centers", "packing_fraction_in_region", "packing_fraction_surfaces", "report_text",
+    "solid_volume_below", "sphere_volume", "undefined_reason",
 ]
 
 

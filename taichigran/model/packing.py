@@ -15,11 +15,16 @@ in one place so that both agree to the last bit.
 The profile is exact: each sphere contributes its intersection volume with each z-slab,
 V = pi [r^2 u - u^3/3] between u1 = clip(z_lo - z_c, -r, r) and u2 = clip(z_hi - z_c, -r, r),
 divided by the slab volume (cross-section area times the bin width).
+A value is reported only where it is defined (:func:`undefined_reason`): NaN where the volume
+has none (:data:`UNDEFINED_REASONS`), and never above 1, which no packing has
+(:data:`OVERLAPPING`, "not a packing: overlapping spheres"); :func:`report_text` names each
+definition, the box-independent ``core`` first. The formulas themselves return the raw ratio.
 :mod:`taichigran.analysis.packing` wraps these in its result classes (with plots).
 """
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 import numpy as np
@@ -40,6 +45,53 @@ UNDEFINED_REASONS = {
     "bulk": "the solid-fraction profile has no bulk plateau (a bed too shallow)",
     "core": "no central region away from the walls, floor and free surface (a box or bed too small)",
 }
+
+
+#: why a packing fraction above 1 is undefined where the spheres' volume exceeds even the box of
+#: their surfaces, which holds them all: they overlap (walkers, a blow-up), no packing has it
+OVERLAPPING = "not a packing: overlapping spheres"
+#: why one above 1 is undefined where the spheres do fit in their surfaces' box: the volume of
+#: the definition is smaller than the spheres it counts (the centres' box of a bed a few layers
+#: deep, a container given smaller than the bed)
+EXCEEDS_ITS_VOLUME = "above 1: its volume is smaller than the spheres it counts (a bed a few layers deep?)"
+
+#: the definitions in the order a report gives them, the box-independent one first
+REPORT_ORDER = ("core", "bulk", "centers", "surfaces")
+#: what each definition is, in a few words (for the run's summary and the reports)
+DESCRIPTIONS = {
+    "core": "box-independent: a central region 3 d from every boundary",
+    "bulk": "the plateau of the z-profile",
+    "centers": "the paper's: the centres' bounding box",
+    "surfaces": "the surfaces' bounding box",
+}
+
+
+def undefined_reason(definition: str, value, surfaces=None) -> str | None:
+    """Why the packing fraction ``value`` of ``definition`` is undefined, or None for a number
+    to report (finite, at most 1): NaN -> :data:`UNDEFINED_REASONS`; above 1 ->
+    :data:`OVERLAPPING` where ``surfaces`` (the same frame's ``surfaces`` value; None: unknown)
+    is above 1 too, else :data:`EXCEEDS_ITS_VOLUME` (for ``surfaces`` itself: OVERLAPPING)."""
+    value = float(value)
+    if not math.isfinite(value):
+        return UNDEFINED_REASONS[definition]
+    if value <= 1.0:
+        return None
+    if definition == "surfaces" or (surfaces is not None and float(surfaces) > 1.0):
+        return OVERLAPPING
+    return EXCEEDS_ITS_VOLUME
+
+
+def report_text(values: dict, digits: int = 4) -> str:
+    """The packing fractions {definition: value} (those given, in :data:`REPORT_ORDER`), each
+    named and described: "core 0.6390 (box-independent: ...), bulk ..."; an undefined one as
+    "core undefined (its reason)"."""
+    parts = []
+    for d in REPORT_ORDER:
+        if d not in values:
+            continue
+        why = undefined_reason(d, values[d], values.get("surfaces"))
+        parts.append(f"{d} undefined ({why})" if why else f"{d} {float(values[d]):.{digits}f} ({DESCRIPTIONS[d]})")
+    return ", ".join(parts)
 
 
 def frames_and_radius(position, radius):

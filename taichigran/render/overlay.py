@@ -7,6 +7,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from ..model.packing import undefined_reason
 from .colors import display_unit
 
 DPI = 100.0
@@ -78,11 +79,12 @@ def draw_label(image: np.ndarray, text: str, color=(0.1, 0.1, 0.12)) -> np.ndarr
 
 
 def frame_label(time: float, packing_fraction: float, extra: str = "") -> str:
-    """"t = 0.1234 s   φ = 0.6012 (centres' box)" (the paper's packing fraction; unknown values left out)."""
+    """"t = 0.1234 s   φ = 0.6012 (centres' box)" (the paper's packing fraction; unknown values and
+    undefined ones, :func:`taichigran.model.packing.undefined_reason`, left out)."""
     parts = []
     if np.isfinite(time):
         parts.append(f"t = {time:.4f} s")
-    if np.isfinite(packing_fraction):
+    if undefined_reason("centers", packing_fraction) is None:
         parts.append(f"φ = {packing_fraction:.4f} (centres' box)")
     if extra:
         parts.append(extra)

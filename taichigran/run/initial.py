@@ -32,6 +32,7 @@ import numpy as np
 from ..config import Config
 from ..errors import InputError
 from ..model import shaking
+from ..model.packing import report_text, undefined_reason
 from .densification import first_crossing, frame_packing_fractions
 
 
@@ -153,7 +154,9 @@ def load_initial_state(cfg: Config, motion=None) -> InitialState:
 
         state, w_src, wv_src, t_src, all_phi, frame, where = load_lammps_source(path, kind, cfg)
         record.update(frame=frame, step=None, time=float(t_src))
-    record["packing_fraction"] = {d: _finite(v[0]) for d, v in all_phi.items()}
+    first = {d: float(v[0]) for d, v in all_phi.items()}  # null where undefined (NaN, or above 1)
+    record["packing_fraction"] = {d: None if undefined_reason(d, v, first.get("surfaces")) else v
+                                  for d, v in first.items()}
     phi = float(all_phi[definition][0])
 
     n = len(state["radius"])
@@ -177,18 +180,13 @@ def load_initial_state(cfg: Config, motion=None) -> InitialState:
             f"initial.from: particle {i} at {pos[i].tolist()} m lies outside box.size {cfg.box.size} "
             f"({outside.size} particles outside)"
         )
-    phis_text = ", ".join(f"{d} {v:.4f}" if v is not None else f"{d} undefined" for d, v in record["packing_fraction"].items())
+    phis_text = report_text(first)
     return InitialState(
         position=pos, velocity=vel, angular_velocity=np.array(state["angular_velocity"], dtype=np.float64),
         orientation=np.array(state["orientation"], dtype=np.float64), radius=np.array(state["radius"], dtype=np.float64),
         description=f"{where}, packing fraction {phis_text}", source_time=float(t_src), packing_fraction=phi,
         record=record,
     )
-
-
-def _finite(x):
-    x = float(x)
-    return x if np.isfinite(x) else None
 
 
 def _as_vector(u) -> np.ndarray:

@@ -35,7 +35,6 @@ from __future__ import annotations
 
 import contextlib
 import json
-import math
 import os
 import signal
 import threading
@@ -45,7 +44,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from .. import __version__
-from ..model.packing import UNDEFINED_REASONS
+from ..model.packing import REPORT_ORDER, report_text
 from ..config import Config, config_from_toml
 from ..errors import ExitCode, InputError, SimulationError
 from .directory import RunDirectoryLock, check_output_dir, load_run_config, prepare_output_dir, record_code
@@ -450,7 +449,7 @@ class Run:
                 return self._finish_early(step, started, t_phase, step_phase)
             now = time.monotonic()
             rate = (step - step_phase) / max(now - t_phase, 1e-9)
-            phi = self._observables_op.latest.get("packing_fraction_centers") if self._observables_op else None
+            phi = self._observables_op.latest.get("packing_fraction_core") if self._observables_op else None
             self.progress.update(step, sim.shaking_time, rate=rate, phi=phi)
             if step >= end:
                 break
@@ -466,10 +465,10 @@ class Run:
         msg = f"done: {plan.shake_steps} shaking steps ({self.cfg.shaking.duration:g} s simulated)"
         if step > step_phase:
             msg += f", {(step - step_phase) / max(wall, 1e-9):,.0f} steps/s"
-        if self._observables_op and self._observables_op.latest:
-            phi = self._observables_op.latest["packing_fraction_centers"]
-            msg += f", final packing fraction {phi:.4f}" if math.isfinite(phi) else \
-                f", final packing fraction undefined: {UNDEFINED_REASONS['centers']}"
+        if self._observables_op and self._observables_op.latest:  # every definition, named, the box-independent first
+            latest = self._observables_op.latest
+            msg += "; final packing fraction: " + report_text(
+                {d: latest[f"packing_fraction_{d}"] for d in REPORT_ORDER if f"packing_fraction_{d}" in latest})
         self.log(msg)
         return RunResult("done", self.directory, step, msg)
 

@@ -8,6 +8,7 @@ from taichigran.config import Config
 from taichigran.errors import InputError, SimulationError
 from taichigran.io.checkpoint import load_checkpoint
 from taichigran.io.h5md import TrajectoryReader
+from taichigran.model.packing import REPORT_ORDER, report_text
 from taichigran.run.directory import RunDirectoryLock
 from taichigran.run.runner import Run
 
@@ -42,6 +43,12 @@ def test_resume_equals_uninterrupted_bitwise(tmp_path):
     cfg = tiny()
     a = Run.create(cfg, tmp_path / "A", quiet=True).execute()
     assert a.status == "done" and a.step == 3000
+    # the summary names every packing fraction it gives, the box-independent core first
+    with TrajectoryReader(tmp_path / "A") as tr:
+        last = {d: float(tr.observable(f"packing_fraction_{d}").value[-1]) for d in REPORT_ORDER}
+    assert a.message.endswith("; final packing fraction: " + report_text(last))
+    assert a.message.split("final packing fraction: ")[1].startswith("core ")
+    assert all(f"{d} " in a.message for d in REPORT_ORDER) and a.message in (tmp_path / "A" / "log.txt").read_text()
     stopped = Run.create(cfg, tmp_path / "B", quiet=True).execute(stop_at_step=1100)
     assert stopped.status == "interrupted" and 1100 <= stopped.step < 3000
     ck = load_checkpoint(tmp_path / "B" / "checkpoint.h5")
