@@ -35,7 +35,7 @@ def main(argv=None) -> int:
     p.add_argument("--ke-per-sphere", type=float, default=1e-15, help="settled below this [J]")
     a = p.parse_args(argv)
     lx, ly, lz = (float(v) for v in a.box.split(","))
-    cfg = config_from_toml("", "defaults")  # the paper's spheres, pair and wall law (MODEL.md)
+    cfg = config_from_toml("", "defaults")  # the paper's spheres, pair and wall law (docs/model.md)
     c, w, d, rho = cfg.contact, cfg.wall, cfg.particles.diameter, cfg.particles.density
     lmp = _import_lammps()(cmdargs=["-log", "none", "-screen", "none", "-nocite"])
     cmds = [

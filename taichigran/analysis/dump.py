@@ -9,9 +9,10 @@ taichigran export: the shaking clock), else (step - first step) dt with the LAMM
 motion nor the recorded observables, so:
 
 - the container offset w(t) [m] and velocity w'(t) [m/s] come from a given sinusoid
-  (:class:`SinusoidalMotion`, w = A sin(2 pi f t + phase), MODEL.md section 3), else the offset
-  from the dump's box, w = zlo(t) - zlo at rest (a taichigran export moves its box with the
-  container; a box that does not move gives the lab frame), and the velocity is unknown;
+  (:class:`SinusoidalMotion`, w = A sin(2 pi f t + phase), docs/model.md section 3: container
+  motion), else the offset from the dump's box, w = zlo(t) - zlo at rest (a taichigran export
+  moves its box with the container; a box that does not move gives the lab frame), and the
+  velocity is unknown;
 - the container of each frame is the rest box (``box``, bounds (3, 2) [m]) lifted by w(t) when
   given, else the dump's box;
 - the packing fractions and the (r)MSD are computed from the frames (at ``waiting_times`` [s],

@@ -1,10 +1,10 @@
-"""Coarse-grained velocity fields in the xz plane (MODEL.md section 6, the paper's Fig. 5).
+"""Coarse-grained velocity fields in the xz plane (docs/model.md section 6: observables, the paper's Fig. 5).
 
 Particles are binned by their centre on an (nz, nx) grid over the container's x and z;
 each bin averages, over the particles in it (all y) and over the frames of a time window:
 
-- the translational velocity with the container motion subtracted, v - w'(t) e_z (MODEL.md
-  section 6; ``subtract="container"``), or with the affine part subtracted, v - <v>(t), the
+- the translational velocity with the container motion subtracted, v - w'(t) e_z (docs/model.md
+  section 6: observables; ``subtract="container"``), or with the affine part subtracted, v - <v>(t), the
   instantaneous mean velocity of all particles (the bed's collective translation, which also
   contains the container's motion; the paper's Fig. 5a; ``subtract="affine"``),
   components (v_x, v_z) [m/s];

@@ -1,4 +1,4 @@
-"""The paper's figures (MODEL.md section 7) and the predicted DWS curves, from typed entries.
+"""The paper's figures (docs/model.md section 7: figures) and the predicted DWS curves, from typed entries.
 
 Every function takes the small dataclasses below (numpy arrays in SI units), draws on a headless
 figure and writes ``STEM.png`` (300 dpi) and ``STEM.pdf``; it returns the written paths.

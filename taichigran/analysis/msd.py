@@ -1,7 +1,7 @@
 """Translational and rotational mean-squared displacements at successive waiting times.
 
 All classes take frames as arrays (rows in particle id order) and average over particles and
-over the time origins of each waiting time t_w (MODEL.md section 6):
+over the time origins of each waiting time t_w (docs/model.md section 6: observables):
 
 - :class:`MSD`: < |x_i(t_w + dt) - x_i(t_w)|^2 >, in the lab frame or in the container frame
   (the container offset w(t) subtracted from z, or its displacement vector u(t) (T,3) from the

@@ -28,7 +28,7 @@ Choices made here (all recorded in summary.json under "parameters" and "notes"):
   lag and window actually used label the figure and are written to the summary;
 - the plateau MSD is the MSD where the local exponent is smallest, at the latest waiting time;
 - the velocity-field figure subtracts the affine motion, each frame's mean particle velocity
-  (MODEL.md section 7, the paper's Fig. 5a), averaged over the last ``field_frames`` frames;
+  (docs/model.md section 7: figures, the paper's Fig. 5a), averaged over the last ``field_frames`` frames;
   :class:`~.fields.VelocityField` subtracts the container velocity by default (section 6);
 - predicted DWS curves use the backscattering geometry by default (see :mod:`.dws`).
 """

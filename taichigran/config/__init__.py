@@ -1,7 +1,7 @@
 """The preset schema: typed sections, TOML loading, dotted overrides, validation.
 
 A preset is a TOML file whose tables are the sections below; every key is optional and defaults
-to the paper's value (MODEL.md section 1). SI units throughout. Unknown keys and wrong types
+to the paper's value (docs/model.md section 1: system). SI units throughout. Unknown keys and wrong types
 raise :class:`~taichigran.errors.InputError` with a one-line message naming the key.
 
 >>> cfg = load_preset("presets/quick.toml", overrides={"shaking.amplitude": 2e-5})

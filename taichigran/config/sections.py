@@ -123,8 +123,8 @@ COMMON_SHAKING_KEYS = ("amplitude", "frequency", "phase")
 
 @dataclass
 class Shaking:
-    """The container motion w(t) [m] on the shaking clock (MODEL.md section 3), by ``kind``
-    (the formulas: :mod:`taichigran.model.shaking`):
+    """The container motion w(t) [m] on the shaking clock (docs/model.md section 3: container
+    motion), by ``kind`` (the formulas: :mod:`taichigran.model.shaking`):
 
     - ``sine`` (default): amplitude sin(2 pi frequency t + phase), along z;
     - ``two-frequency``: plus amplitude2 sin(2 pi frequency2 t + phase2);

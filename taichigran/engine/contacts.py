@@ -1,7 +1,7 @@
 """The contact law: LAMMPS ``pair_style gran/hooke/history`` / ``fix wall/gran hooke/history``.
 
-One ``@ti.func`` serves both the particle-particle and the particle-wall contact (MODEL.md
-section 2); the wall is the partner j of infinite mass (m_eff = m_i, r_j = 0). The arithmetic
+One ``@ti.func`` serves both the particle-particle and the particle-wall contact (docs/model.md
+section 2: contact law); the wall is the partner j of infinite mass (m_eff = m_i, r_j = 0). The arithmetic
 follows LAMMPS' source statement for statement, except three rearrangements that shorten the
 chain of dependent operations from the contact's data to the Coulomb test, so that the
 processor overlaps more consecutive contacts (frictional steps 10-11 % shorter in A/B runs):
@@ -24,16 +24,16 @@ import taichi as ti
 vec3 = ti.types.vector(3, ti.f64)
 
 
-#: One contact law's coefficients (MODEL.md section 2): kn, kt [N/m] the normal and tangential
-#: springs, gamma_n, gamma_t [1/s] the dashpots (gamma_t = 0 when dampflag = 0), xmu the Coulomb
-#: coefficient. The engine holds two instances, the pair law and the wall law.
+#: One contact law's coefficients (docs/model.md section 2: contact law): kn, kt [N/m] the normal
+#: and tangential springs, gamma_n, gamma_t [1/s] the dashpots (gamma_t = 0 when dampflag = 0), xmu
+#: the Coulomb coefficient. The engine holds two instances, the pair law and the wall law.
 ContactLaw = ti.types.struct(kn=ti.f64, kt=ti.f64, gamma_n=ti.f64, gamma_t=ti.f64, xmu=ti.f64)
 
 
 @ti.func
 def hooke_history(delta_x, rsq, radsum, v_rel, r_omega, m_eff, law, shear, dt, update_history, slid_hint,
                   tangential: ti.template()):
-    """Force on i and the torque vector of one touching contact (MODEL.md section 2):
+    """Force on i and the torque vector of one touching contact (docs/model.md section 2: contact law):
 
     F_n = kn delta n - m_eff gamma_n v_n,  delta = radsum - r (the overlap);
     s += v_tr dt, s -= (s . n) n,  v_tr = v_t - w x del;

@@ -1,4 +1,5 @@
-"""The closed box: six flat walls moved together by a container motion (MODEL.md section 3).
+"""The closed box: six flat walls moved together by a container motion (docs/model.md section 3:
+container motion).
 
 A :class:`ContainerMotion` moves the container along one axis (``axis``) by w(t): the container's
 displacement is the vector u = w e_axis [m] and its velocity w' e_axis [m/s]. The walls sit at

@@ -101,7 +101,7 @@ class Diagnostics:
 
     @ti.kernel
     def _wall_forces(self):
-        """Minus the wall contacts' F_i (MODEL.md section 2, the wall as partner of infinite
+        """Minus the wall contacts' F_i (docs/model.md section 2: contact law, the wall as partner of infinite
         mass), summed per wall, with the wall friction on and the histories not advanced."""
         self.ops.advance_clock(0)
         for k in ti.static(range(N_WALLS)):

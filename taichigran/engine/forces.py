@@ -117,10 +117,11 @@ def owned_pair_forces(state: ti.template(), nlist: ti.template(), prm, i, dt, up
 @ti.func
 def pair_contact(state: ti.template(), prm, mi, vi, omega_ri, j, delta_x, rsq, radsum, shear, dt,
                  update_history, slid_hint, tangential: ti.template()):
-    """hooke_history for the pair (i, j) (MODEL.md section 2): m_eff = m_i m_j / (m_i + m_j),
-    v_r = v_i - v_j, r_omega = r_i omega_i + r_j omega_j; returns (F_i [N], tor [N], new shear
-    [m], slid). mi [kg], vi [m/s], omega_ri = r_i omega_i [m/s]: particle i's, read once for all
-    its contacts; slid_hint: see :func:`~taichigran.engine.contacts.hooke_history`."""
+    """hooke_history for the pair (i, j) (docs/model.md section 2: contact law):
+    m_eff = m_i m_j / (m_i + m_j), v_r = v_i - v_j, r_omega = r_i omega_i + r_j omega_j; returns
+    (F_i [N], tor [N], new shear [m], slid). mi [kg], vi [m/s], omega_ri = r_i omega_i [m/s]:
+    particle i's, read once for all its contacts; slid_hint: see
+    :func:`~taichigran.engine.contacts.hooke_history`."""
     mj = state.mass[j]
     m_eff = mi * mj / (mi + mj)
     v_rel = vi - state.velocity[j]
@@ -164,9 +165,9 @@ def pushed_pair_forces(state: ti.template(), nlist: ti.template(), i, f, tau, on
 def wall_contact(state: ti.template(), prm, i, k: ti.template(), lo, hi, v_wall, dt, update_history,
                  tangential: ti.template()):
     """Contact of particle i with wall k (0..5), the pair law with the wall as a partner of
-    infinite mass (MODEL.md section 2): m_eff = m_i, r_j = 0, del = x_i - (closest point of the
-    wall plane), overlap = r_i - |del|, v_r = v_i - v_wall, r_omega = r_i omega_i. Returns
-    (F_i [N], tor [N], new shear [m], touching)."""
+    infinite mass (docs/model.md section 2: contact law): m_eff = m_i, r_j = 0, del = x_i -
+    (closest point of the wall plane), overlap = r_i - |del|, v_r = v_i - v_wall,
+    r_omega = r_i omega_i. Returns (F_i [N], tor [N], new shear [m], touching)."""
     delta_x, rsq = wall_separation(state.position[i], k, lo, hi)
     ri = state.radius[i]
     fc = vec3(0.0)

@@ -1,5 +1,5 @@
 """The gravity schedule g(t): the gravitational acceleration, a vector [m/s^2], compiled into the
-step (the force m g(t) on every particle, MODEL.md sections 3-4).
+step (the force m g(t) on every particle, docs/model.md sections 3-4: gravity, integration).
 
 t is the shaking clock [s]; before shaking starts (insertion, settling) the engine uses g(0).
 The step evaluates g once per time step, at the time of the force evaluation, as it does the

@@ -1,4 +1,4 @@
-"""Velocity Verlet for spheres, as LAMMPS ``fix nve/sphere`` (MODEL.md section 4).
+"""Velocity Verlet for spheres, as LAMMPS ``fix nve/sphere`` (docs/model.md section 4: integration).
 
 half kick   v += dt/2 F/m,  omega += dt/2 tau/I,  I = 0.4 m r^2
 drift       x += dt v

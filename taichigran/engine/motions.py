@@ -1,5 +1,5 @@
-"""The built-in container motions of ``[shaking] kind`` (MODEL.md section 3), and the loading
-of a user's motion class.
+"""The built-in container motions of ``[shaking] kind`` (docs/model.md section 3: container
+motion), and the loading of a user's motion class.
 
 Each is a :class:`~taichigran.engine.container.ContainerMotion` whose ``@ti.func`` evaluates the
 formula of its Python law in :mod:`taichigran.model.shaking` (``offset_py``, ``velocity_py``

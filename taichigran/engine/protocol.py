@@ -1,4 +1,4 @@
-"""The preparation protocol (MODEL.md section 5): insert, settle, start shaking.
+"""The preparation protocol (docs/model.md section 5: protocol): insert, settle, start shaking.
 
 1. :func:`insert_particles`: random non-overlapping positions in the insertion region, at rest;
 2. :func:`settle`: sediment under gravity until :func:`at_rest` (the settle criterion, read

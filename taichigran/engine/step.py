@@ -1,7 +1,8 @@
 """The operations of one velocity-Verlet time step on one particle, and the fields they read.
 
 Both schedules (:mod:`~taichigran.engine.cpu_schedule`, :mod:`~taichigran.engine.gpu_schedule`)
-run the same operations in the same order (MODEL.md section 4), so they give identical results:
+run the same operations in the same order (docs/model.md section 4: integration), so they give
+identical results:
 
 1. kick-drift: (final half kick of the previous step,) half kick, drift, the rebuild check;
    then the rotation accumulators (:func:`~taichigran.engine.integrator.rotate`);

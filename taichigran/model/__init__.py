@@ -1,4 +1,4 @@
-"""The model in plain Python and numpy (no Taichi): the formulas of MODEL.md that the engine,
+"""The model in plain Python and numpy (no Taichi): the formulas of docs/model.md that the engine,
 the runs, the I/O, the analysis and the command line share.
 
 - :mod:`~taichigran.model.shaking`: the container motion w(t), w'(t) and Gamma;

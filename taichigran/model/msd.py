@@ -5,7 +5,7 @@ each waiting time) and from stored frames by :mod:`taichigran.analysis.msd`; bot
 :class:`MSDResults`, which is also what :meth:`taichigran.io.h5md.TrajectoryReader.msd` reads back.
 
 For particle i with radius r_i (d = 2 r_i), between a reference time t_w and t_w + dt
-(MODEL.md section 6), all [m^2]:
+(docs/model.md section 6: observables), all [m^2]:
 
 - ``translational``           |x_i(t_w+dt) - x_i(t_w)|^2
 - ``translational_container`` the same with the container offset w(t) subtracted from z

@@ -1,4 +1,4 @@
-"""Packing fraction, four definitions (MODEL.md section 6), and the z-profile of the solid
+"""Packing fraction, four definitions (docs/model.md section 6: observables), and the z-profile of the solid
 fraction: the formulas a run records (``/observables``) and the analysis recomputes from frames,
 in one place so that both agree to the last bit.
 

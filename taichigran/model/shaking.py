@@ -1,4 +1,4 @@
-"""The container motions (MODEL.md section 3), in plain Python.
+"""The container motions (docs/model.md section 3: container motion), in plain Python.
 
 Every motion moves the whole container along one axis (``axis``: 0 = x, 1 = y, 2 = z) by w(t) [m]
 with velocity w'(t) [m/s] (its exact derivative) on the shaking clock t [s] (0 at the start of

@@ -1,4 +1,4 @@
-"""On-the-fly translational and rotational mean-squared displacements (MODEL.md section 6).
+"""On-the-fly translational and rotational mean-squared displacements (docs/model.md section 6: observables).
 
 Lags from one time step to the run length at several waiting times cannot come from stored frames
 (20,000 x 3 doubles a frame), so :class:`MSDAccumulator` keeps, for each waiting time t_w, a copy

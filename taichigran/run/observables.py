@@ -1,4 +1,5 @@
-"""The scalar observables a run records (``/observables`` of ``trajectory.h5``, MODEL.md section 6).
+"""The scalar observables a run records (``/observables`` of ``trajectory.h5``; docs/model.md
+section 6: observables).
 
 The packing fractions come from :mod:`taichigran.model.packing` (numpy only), as the analysis's
 do, so that a run and a later analysis of its frames agree to the last bit:

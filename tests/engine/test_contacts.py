@@ -1,4 +1,4 @@
-"""Contact law against the analytic damped oscillator (MODEL.md section 2)."""
+"""Contact law against the analytic damped oscillator (docs/model.md section 2: contact law)."""
 
 import math
 

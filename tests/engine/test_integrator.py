@@ -1,4 +1,5 @@
-"""The rotation bookkeeping of the integrator against the exact rotation (MODEL.md section 4)."""
+"""The rotation bookkeeping of the integrator against the exact rotation (docs/model.md section 4:
+integration)."""
 
 import math
 

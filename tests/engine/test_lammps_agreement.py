@@ -1,10 +1,10 @@
 """Step-for-step agreement of the Taichi engine with LAMMPS and with the numpy reference.
 
 The same small polydisperse frictional packing (60 spheres, pair xmu = 0.1, frictionless walls:
-LAMMPS 22Jul2025 scales the wall kt by the contact radius, see MODEL.md section 2) in the box
+LAMMPS 22Jul2025 scales the wall kt by the contact radius, see docs/model.md section 8) in the box
 shaken at A = 3e-5 m, 100 Hz, with gravity, runs 400 steps of 1e-7 s in our engine, in LAMMPS
 (pair gran/hooke/history, six wiggling fix wall/gran, fix nve/sphere) and in the numpy
-transcription of MODEL.md (tests/support/dem_numpy.py, itself checked against LAMMPS in
+transcription of docs/model.md (tests/support/dem_numpy.py, itself checked against LAMMPS in
 tests/io/test_lammps_reference.py). Positions must agree to round-off relative to the box,
 velocities and angular velocities relative to their scale. The reference comparison needs no
 LAMMPS and runs everywhere.

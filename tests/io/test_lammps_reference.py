@@ -1,4 +1,4 @@
-"""The numpy transcription of MODEL.md (tests/support/dem_numpy.py) against LAMMPS itself.
+"""The numpy transcription of docs/model.md (tests/support/dem_numpy.py) against LAMMPS itself.
 
 The same 60-sphere polydisperse packing (pair friction 0.1, frictionless shaken walls, gravity)
 runs in LAMMPS 22Jul2025 (pair gran/hooke/history, six fix wall/gran with wiggle, fix

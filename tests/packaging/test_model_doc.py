@@ -57,3 +57,24 @@ def test_the_derived_values_it_quotes():
         ["1.13e-05", "9.59e-06", "1.49e-05", "4.61e-07"]
     gammas = [cfg.replace({"shaking.amplitude": a}).gamma for a in (1e-5, 2e-5, 3e-5)]
     assert [round(g, 2) for g in gammas] == pytest.approx([0.40, 0.80, 1.21])
+
+
+#: how the model was cited before docs/model.md: a file outside the repository (spelled in pieces,
+#: so that this file does not match itself)
+OUTSIDE = ("MODEL" + ".md", "shared" + " folder", "../" + "shared", "shared" + "/paper", "/work" + "/")
+
+
+def test_no_file_points_outside_the_repository():
+    root = os.path.join(os.path.dirname(__file__), "..", "..")
+    hits = []
+    for folder in ("taichigran", "docs", "apps", "tests", "presets", ".ci"):
+        for base, _, names in os.walk(os.path.join(root, folder)):
+            for name in names:
+                if name.endswith((".py", ".md", ".toml", ".txt")) or name == "run":
+                    path = os.path.join(base, name)
+                    text = open(path, encoding="utf-8", errors="replace").read()
+                    hits += [f"{os.path.relpath(path, root)}: {w}" for w in OUTSIDE if w in text]
+    for name in ("README.md", "pyproject.toml", "setup.py", "CITATION.cff"):
+        text = open(os.path.join(root, name), encoding="utf-8").read()
+        hits += [f"{name}: {w}" for w in OUTSIDE if w in text]
+    assert hits == []

@@ -1,5 +1,5 @@
-"""A plain numpy transcription of MODEL.md sections 2-4, used by the tests as an independent
-reference for the Taichi engine and checked itself against LAMMPS.
+"""A plain numpy transcription of docs/model.md sections 2-4 (contact law to integration), used
+by the tests as an independent reference for the Taichi engine and checked itself against LAMMPS.
 
 Nothing here is fast or clever: all N(N-1)/2 pairs every step, a dense (N, N, 3) shear-history
 array (entry [i, j] with i < j belongs to the pair with del = x_i - x_j), one (N, 3) history per
@@ -9,8 +9,9 @@ wall, the LAMMPS order of operations (pair_gran_hooke_history.cpp, fix_nve_spher
     ref.step(400)
     ref.position, ref.velocity, ref.angular_velocity, ref.force, ref.torque
 
-SI units. Walls (MODEL.md section 3): x in [0, Lx], y in [0, Ly], z in [w(t), Lz + w(t)], all six
-moving with velocity w'(t) e_z, w(t) = A sin(2 pi f t + phase), t the shaking clock.
+SI units. Walls (docs/model.md section 3: container motion): x in [0, Lx], y in [0, Ly], z in
+[w(t), Lz + w(t)], all six moving with velocity w'(t) e_z, w(t) = A sin(2 pi f t + phase), t the
+shaking clock.
 """
 
 from __future__ import annotations
@@ -25,7 +26,7 @@ INERTIA = 0.4  # solid sphere: I = 0.4 m r^2
 
 def contact_law(delta, vr, radi, radj, omegai, omegaj, meff, shear, kn, kt, gamma_n, gamma_t, xmu, dt,
                 history_update):
-    """The gran/hooke/history law for M touching contacts (MODEL.md section 2).
+    """The gran/hooke/history law for M touching contacts (docs/model.md section 2: contact law).
 
     delta (M,3): x_i - x_j (for a wall: x_i - closest wall point); vr (M,3) = v_i - v_j;
     radi, radj, meff (M,); omegai, omegaj (M,3); shear (M,3) the history, updated in place.

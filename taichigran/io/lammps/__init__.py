@@ -1,8 +1,8 @@
 """LAMMPS interchange: data files, input scripts that reproduce the model, and LAMMPS run in this
 process.
 
-The model of MODEL.md sections 2-4 is LAMMPS' classic granular model, so a taichigran state can be
-handed to LAMMPS and run there step for step:
+The model of docs/model.md sections 2-4 (contact law to integration) is LAMMPS' classic
+granular model, so a taichigran state can be handed to LAMMPS and run there step for step:
 
 - :func:`write_data` writes a state as an ``atom_style sphere`` data file;
 - :func:`input_script` writes the equivalent LAMMPS commands (``pair_style gran/hooke/history``,

@@ -111,7 +111,7 @@ def run_lammps(state: dict, cfg, nsteps: int, *, threads: int = 1, suffix: str |
     Config; threads/suffix: ``suffix="omp", threads=2`` for the OPENMP styles on 2 threads.
 
     warmup = 0 (for agreement tests): one LAMMPS ``run nsteps``, whose setup computes the forces
-    without advancing the shear history, exactly as MODEL.md asks; ``seconds`` then includes that
+    without advancing the shear history, exactly as docs/model.md asks; ``seconds`` then includes that
     setup. warmup > 0 (for timing): ``run warmup`` first, then the timed ``run nsteps pre no post
     no``; that second run's setup recomputes the forces once more (round-off different from one
     continuous run), so use it for timing only.

@@ -1,5 +1,5 @@
-"""LAMMPS input scripts that run a taichigran state with the model of MODEL.md sections 2-4
-(:func:`input_script`).
+"""LAMMPS input scripts that run a taichigran state with the model of docs/model.md sections 2-4
+(contact law to integration): :func:`input_script`.
 
 The shaking. taichigran's container offset is w(t) = A sin(2 pi f t + phase) on the shaking clock
 t, with walls at x in [0, Lx], y in [0, Ly], z in [w, Lz + w], all moving with velocity w'(t) e_z.
@@ -92,7 +92,7 @@ def _script_parts(cfg, data_file, nsteps, *, shaking=True, shaking_time=0.0, thr
                          f"hooks only (this config: shaking.kind = {cfg.shaking.kind!r}, gravity.schedule = "
                          f"{cfg.gravity.schedule!r}{', hooks ' + ', '.join(cfg.hooks) if cfg.hooks else ''})")
     head = [
-        "# taichigran model (MODEL.md sections 2-4) as LAMMPS commands",
+        "# taichigran model (docs/model.md sections 2-4: contact law to integration) as LAMMPS commands",
         "units si",
         "atom_style sphere",
         "atom_modify map array",
@@ -138,9 +138,9 @@ def input_script(cfg, data_file, nsteps: int, *, shaking: bool = True, shaking_t
     """LAMMPS commands that run the state in ``data_file`` for ``nsteps`` steps with our model.
 
     cfg: the :class:`~taichigran.config.Config` (contact, wall, gravity, shaking, dt, skin, box);
-    shaking: walls shaken as MODEL.md section 3 (else fixed at [0, L]); shaking_time: the shaking
-    clock t0 [s] of the state (sets the wiggle phase); threads, suffix: ``suffix="omp"`` uses the
-    OPENMP styles with ``threads`` threads; dump: a file name for ``dump custom`` of
+    shaking: walls shaken as in docs/model.md section 3, container motion (else fixed at [0, L]);
+    shaking_time: the shaking clock t0 [s] of the state (sets the wiggle phase); threads, suffix:
+    ``suffix="omp"`` uses the OPENMP styles with ``threads`` threads; dump: a file name for ``dump custom`` of
     :data:`DUMP_COLUMNS` every ``dump_every`` steps (default: first and last step), sorted by id,
     17 significant digits.
     """
