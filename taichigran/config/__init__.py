@@ -1,7 +1,7 @@
 """The preset schema: typed sections, TOML loading, dotted overrides, validation.
 
 A preset is a TOML file whose tables are the sections below; every key is optional and defaults
-to the paper's value (MODEL.md section 1). SI units throughout. Unknown keys and wrong types
+to the paper's value (docs/model.md section 1: system). SI units throughout. Unknown keys and wrong types
 raise :class:`~taichigran.errors.InputError` with a one-line message naming the key.
 
 >>> cfg = load_preset("presets/quick.toml", overrides={"shaking.amplitude": 2e-5})
@@ -25,8 +25,8 @@ from .code import with_absolute_code_paths
 from .document import Config, config_from_toml, from_dict
 from .parsing import parse_override
 from .presets import (
-    TIMES_WITHIN_DURATION, bundled_presets, drop_times_beyond_duration, is_sweep_file, load_preset, presets_dir,
-    resolve_preset_path,
+    TIMES_WITHIN_DURATION, bundled_files, bundled_presets, copy_presets, drop_times_beyond_duration, is_sweep_file,
+    load_preset, not_found_hint, presets_dir, resolve_preset_path,
 )
 from .sections import (
     ARCHS, COMMON_SHAKING_KEYS, DEFAULT_SKIN, ENGINE_ARCHS, GRAVITY_KEYS, GRAVITY_SCHEDULES, HOOK_KINDS,
@@ -38,7 +38,7 @@ from .validation import validate
 __all__ = [
     "ARCHS", "COMMON_SHAKING_KEYS", "DEFAULT_SKIN", "ENGINE_ARCHS", "GRAVITY_KEYS", "GRAVITY_SCHEDULES", "HOOK_KINDS",
     "PACKING_DEFINITIONS", "SECTIONS", "TIMES_WITHIN_DURATION", "Box", "Config", "Contact", "Gravity", "Hook",
-    "Initial", "Neighbor", "Output", "Particles", "Run", "Settle", "Shaking", "Vectors", "Wall", "bundled_presets",
-    "config_from_toml", "drop_times_beyond_duration", "from_dict", "is_sweep_file", "load_preset", "parse_override",
-    "presets_dir", "resolve_preset_path", "validate", "with_absolute_code_paths",
+    "Initial", "Neighbor", "Output", "Particles", "Run", "Settle", "Shaking", "Vectors", "Wall", "bundled_files",
+    "bundled_presets", "config_from_toml", "copy_presets", "drop_times_beyond_duration", "from_dict", "is_sweep_file",
+    "load_preset", "not_found_hint", "parse_override", "presets_dir", "resolve_preset_path", "validate", "with_absolute_code_paths",
 ]
