@@ -78,10 +78,10 @@ def coerce(section: str, key: str, value, typ):
             raise InputError(f"{where} must be a number, got {value!r}")
         return float(value)
     if typ is int:
-        if isinstance(value, float) and value.is_integer():
+        if isinstance(value, float) and value.is_integer() and abs(value) < 2.0**63:  # TOML's integers are int64
             value = int(value)
-        if isinstance(value, bool) or not isinstance(value, int):
-            raise InputError(f"{where} must be an integer, got {value!r}")
+        if isinstance(value, bool) or not isinstance(value, int) or not -2**63 <= value < 2**63:
+            raise InputError(f"{where} must be an integer (int64), got {value!r}")
         return value
     if typ is bool:
         if not isinstance(value, bool):

@@ -1,15 +1,30 @@
 """Validation of a whole :class:`~taichigran.config.document.Config` (:func:`validate`):
-physical sanity (positive sizes, a box the particles fit in, finite times) and the choices a
-key takes; each failure is one InputError naming the key. The time-step stability check needs
-the contact law's masses and is the engine's (:func:`taichigran.model.stability.check_time_step`)."""
+physical sanity (positive sizes, a box the particles fit in, finite times), the choices a key
+takes, and the scales a run is made of (:func:`_validate_scales`: masses and contact frequencies
+within f64, contacts that hold the spheres apart at the speeds of the config, a time step that
+resolves the motion and is not below any useful value); each failure is one InputError naming
+the key, its value and the limit. The time-step stability check needs the drawn masses and is
+the engine's (:func:`taichigran.model.stability.check_time_step`); the step counts, table sizes
+and memory of a run are the plan's (:mod:`taichigran.run.plan`)."""
 
 from __future__ import annotations
 
 import math
 
 from ..errors import InputError
+from ..model.insertion import region_height
 from ..model.shaking import KIND_KEYS
+from ..model.stability import ROTATIONAL_FACTOR, diameter_range, impact_overlap
 from .sections import ARCHS, COMMON_SHAKING_KEYS, ENGINE_ARCHS, PACKING_DEFINITIONS, Gravity, Shaking
+
+#: The finest useful time step is the shortest contact time over this many steps. Velocity
+#: Verlet resolves a contact to a relative error ~ (pi / steps)^2, 1e-9 here, while the presets
+#: use 16-180 steps per contact; a finer step only multiplies the cost (and below ~1e-10 of the
+#: contact time the position updates v dt vanish in the rounding of the positions).
+MAX_STEPS_PER_CONTACT = 1e5
+#: The deepest overlap a contact may reach, in radii of the sphere: the linear spring is a model
+#: of small overlaps, and a sphere driven to its centre passes through the wall or its partner.
+MAX_OVERLAP_RADII = 1.0
 
 
 def _validate_gravity(g: Gravity) -> None:
@@ -110,6 +125,8 @@ def validate(cfg) -> None:
         raise InputError(f"run.arch must be one of {', '.join(ENGINE_ARCHS)}, got {cfg.run.arch!r}")
     if cfg.run.threads < 0:
         raise InputError(f"run.threads must be >= 0, got {cfg.run.threads}")
+    if cfg.run.seed < 0:  # numpy's SeedSequence takes non-negative integers
+        raise InputError(f"run.seed must be >= 0, got {cfg.run.seed}")
     o = cfg.output
     for key in ("frame_interval", "observable_interval", "checkpoint_every", "body_point_radius"):
         non_negative(f"output.{key}", getattr(o, key))
@@ -129,7 +146,8 @@ def validate(cfg) -> None:
         raise InputError(f"initial.packing_definition must be one of {', '.join(PACKING_DEFINITIONS)}, "
                          f"got {cfg.initial.packing_definition!r}")
     # the particles must fit: the settled bed (random packing, phi ~ 0.6) inside the box
-    mean_d3 = p.diameter**3 * (1 + 3 * (p.polydispersity**2 if p.distribution == "gaussian" else p.polydispersity**2 / 3))
+    mean_d3 = p.diameter * p.diameter * p.diameter * (
+        1 + 3 * (p.polydispersity**2 if p.distribution == "gaussian" else p.polydispersity**2 / 3))
     solid = p.count * math.pi * mean_d3 / 6
     volume = cfg.box.size[0] * cfg.box.size[1] * cfg.box.size[2]
     if solid > 0.58 * volume:
@@ -137,6 +155,7 @@ def validate(cfg) -> None:
             f"{p.count} particles (solid volume {solid:.3g} m^3) do not fit in box.size {cfg.box.size}: "
             f"a random packing (phi ~ 0.58) of them needs {solid / 0.58:.3g} m^3, the box has {volume:.3g} m^3"
         )
+    _validate_scales(cfg, solid)
 
 
 #: the placements of ``settle.placement``
@@ -160,3 +179,72 @@ def _validate_settle(cfg) -> None:
         kt = cfg.contact.kt if key == "xmu" else cfg.wall.kt
         if value > 0 and kt <= 0:
             raise InputError(f"{kt_key} must be positive when settle.{key} > 0")
+
+
+def _validate_scales(cfg, solid: float) -> None:
+    """The scales of a run (``solid``: the particles' volume [m^3]): sphere masses and contact
+    frequencies within the range of f64 numbers; contacts that keep the spheres apart at the
+    speeds the config gives them (the container's peak speed, the free fall from the insertion
+    height), at most :data:`MAX_OVERLAP_RADII` radii deep (:func:`~taichigran.model.stability.impact_overlap`);
+    a time step above the shortest contact time / :data:`MAX_STEPS_PER_CONTACT`; shaking
+    periods longer than two steps (the Nyquist limit: a faster motion is aliased, not sampled)."""
+    p, dt = cfg.particles, cfg.run.dt
+    d_min, d_max = diameter_range(cfg)
+    m_min, m_max = (p.density * math.pi * d * d * d / 6.0 for d in (d_min, d_max))
+    if not (0 < m_min and m_max < math.inf):
+        raise InputError(f"particles.diameter = {p.diameter:g} m with particles.density = {p.density:g} kg/m^3: "
+                         f"sphere masses {m_min:g} to {m_max:g} kg, outside the range of f64 numbers")
+    c, w = cfg.contact, cfg.wall
+    springs = [("contact.kn", c.kn, 0.5), ("wall.kn", w.kn, 1.0)]
+    springs += [("contact.kt", ROTATIONAL_FACTOR * c.kt, 0.5)] if c.xmu > 0 else []
+    springs += [("wall.kt", ROTATIONAL_FACTOR * w.kt, 1.0)] if w.xmu > 0 else []
+    for key, k, reduced in springs:  # omega = sqrt(k / m_eff), m_eff = m / 2 for a pair, m on a wall
+        for m in (m_min, m_max):
+            omega = math.sqrt(k / (reduced * m))
+            if not 0 < omega < math.inf:
+                raise InputError(f"{key} = {cfg.get(key):g} N/m on spheres of {m:g} kg: the contact frequency "
+                                 f"sqrt(k / m) = {omega:g} 1/s is outside the range of f64 numbers")
+    speed, source = _impact_speed(cfg, solid)
+    for sec, m_eff in (("contact", m_max / 2.0), ("wall", m_max)):
+        c = getattr(cfg, sec)
+        depth = impact_overlap(c.kn, c.gamma_n, m_eff, speed)
+        if not depth < MAX_OVERLAP_RADII * 0.5 * d_max:
+            raise InputError(f"{source} = {speed:.3g} m/s drives a sphere of {d_max:g} m {depth:.3g} m deep into "
+                             f"{'another' if sec == 'contact' else 'a wall'} ({sec}.kn = {c.kn:g} N/m, {sec}.gamma_n "
+                             f"= {c.gamma_n:g} 1/s), beyond its radius: the contacts cannot hold the spheres apart")
+    t_contact = min(math.pi * math.sqrt(m / k) for m, k in ((m_min / 2.0, cfg.contact.kn), (m_min, cfg.wall.kn)))
+    if dt < t_contact / MAX_STEPS_PER_CONTACT:
+        raise InputError(f"run.dt = {dt:g} s is below any useful time step: the shortest contact ({t_contact:.3g} s) "
+                         f"would take {t_contact / dt:.3g} steps; the limit is {MAX_STEPS_PER_CONTACT:g} steps "
+                         f"per contact, dt >= {t_contact / MAX_STEPS_PER_CONTACT:.3g} s")
+    s = cfg.shaking
+    keys = COMMON_SHAKING_KEYS if s.is_user_class else KIND_KEYS[s.kind]
+    for key in ("frequency", "frequency2"):
+        f = getattr(s, key) if key in keys else None
+        if f and 2.0 * dt * f >= 1.0:
+            raise InputError(f"shaking.{key} = {f:g} Hz: its period {1.0 / f:.3g} s is not longer than two time "
+                             f"steps (run.dt = {dt:g} s), the Nyquist limit below which the motion is aliased")
+    if s.kind == "taps" and s.tap_duration <= 2.0 * dt:
+        raise InputError(f"shaking.tap_duration = {s.tap_duration:g} s is not longer than two time steps "
+                         f"(run.dt = {dt:g} s): the tap would not be sampled")
+
+
+def _impact_speed(cfg, solid: float) -> tuple[float, str]:
+    """(speed [m/s], what it is): the larger of the container's peak speed (a built-in motion)
+    and the speed of a free fall from the top of the insertion region under the strongest
+    gravity of the config."""
+    g = cfg.gravity
+    if g.schedule == "piecewise":
+        g_max = max(math.hypot(*v) if isinstance(v, list) else abs(v) for v in g.values)
+    else:
+        g_max = abs(g.g)
+    height = region_height(cfg, solid, 0.5 * diameter_range(cfg)[1])
+    fall = math.sqrt(2.0 * g_max * height)
+    law = cfg.shaking.law()
+    peak = law.peak_speed() if law is not None else 0.0
+    if peak > fall:
+        keys = ", ".join(f"shaking.{k} = {getattr(cfg.shaking, k):g}" for k in KIND_KEYS[cfg.shaking.kind]
+                         if not k.startswith("phase"))
+        return peak, f"the container's peak speed ({keys})"
+    key = "gravity.values" if g.schedule == "piecewise" else "gravity.g"
+    return fall, f"the free fall from the insertion height {height:.3g} m ({key}: {g_max:g} m/s^2)"

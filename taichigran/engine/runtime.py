@@ -25,7 +25,7 @@ def init_taichi(arch: str = "cpu", threads: int = 0, debug: bool = False) -> dic
     """Initialize Taichi with f64 defaults if it is not initialized yet; return the settings in force.
 
     arch: one of cpu, gpu, cuda, vulkan, metal, opengl (gpu = the best available GPU backend);
-    threads: CPU threads (0 = all cores). A second call with other settings keeps the first ones
+    threads: CPU threads (0 = all cores; more than the cores: the cores). A second call with other settings keeps the first ones
     (Taichi can be initialized once per process without losing every field) and says so in the result.
     """
     global _current
@@ -45,8 +45,8 @@ def init_taichi(arch: str = "cpu", threads: int = 0, debug: bool = False) -> dic
         debug=debug,
         advanced_optimization=not quick_compile(),
     )
-    if threads:
-        kwargs["cpu_max_num_threads"] = int(threads)
+    if threads:  # more threads than the cores run as many as the cores (Taichi's setting is an int32)
+        kwargs["cpu_max_num_threads"] = min(int(threads), os.cpu_count() or 1)
     ti.init(**kwargs)
     actual = ti.lang.impl.current_cfg().arch
     _current = {"arch": arch, "threads": threads, "backend": str(actual).split(".")[-1], "quick_compile": quick_compile()}

@@ -43,7 +43,7 @@ import taichi as ti
 from ..config import Config
 from ..errors import InputError, SimulationError
 from ..model import insertion, stability
-from ..model.sizing import list_capacity
+from ..model.sizing import cell_grid, check_cell_grid, check_list_slots, list_capacity
 from ..model.shaking import KIND_KEYS
 from . import checkpoint, neighbors, pool, protocol
 from .container import ContainerMotion
@@ -55,6 +55,10 @@ from .gravity import ConstantGravity, FunctionGravity, GravitySchedule, Piecewis
 from .motions import BUILT_IN, kind_parameters, load_motion
 from .ordering import ParticleOrder, ReorderPolicy, engine_order
 from .runtime import NO_ENGINE_BACKENDS, init_taichi
+
+
+#: the most steps of one kernel launch (the schedules take the step count as an int32)
+MAX_LAUNCH_STEPS = 2**31 - 1
 
 
 class Simulation:
@@ -131,12 +135,11 @@ class Simulation:
             axis, peak = motion.cls.axis, cfg.shaking.law().peak_offset()
         else:
             axis, peak = motion.axis, motion.peak_offset()
-        margins = [0.0, 0.0, 0.0]  # the grid reaches past the walls the container moves
-        margins[axis] = 2 * peak + cutoff
-        lo = tuple(0.0 - m for m in margins)
-        top = max(self.lid_height, float(self.box[2]))
-        hi = (float(self.box[0]) + margins[0], float(self.box[1]) + margins[1], top + margins[2])
+        # the grid reaches past the walls the container moves; its fields must be indexable
+        lo, hi, dims = cell_grid(self.box, self.lid_height, axis, peak, cutoff)
+        check_cell_grid(dims, cutoff, peak, cfg.box.size)
         capacity = list_capacity(r_min, r_max, skin)
+        check_list_slots(self.n, capacity)
         grid = dict(lo=lo, hi=hi, cutoff=cutoff, skin=skin, capacity=capacity,
                     primary=neighbors.primary_slots(self.n, capacity))
         self._engine = pool.acquire(self.n, tuple(self.box), grid, motion, gravity, extra_forces)
@@ -294,11 +297,13 @@ class Simulation:
 
     # ------------------------------------------------------------------ stepping
     def step(self, n: int = 1) -> None:
-        """Advance n velocity-Verlet steps (split at the step counts where the order is checked)."""
+        """Advance n velocity-Verlet steps (split at the step counts where the order is checked,
+        and into launches of at most MAX_LAUNCH_STEPS)."""
         n = int(n)
         every = self.reorder_policy.check_steps
         while n > 0:
             k = min(n, every - self.step_count % every) if self._keeps_order() else n
+            k = min(k, MAX_LAUNCH_STEPS)
             self._advance(k)
             n -= k
             if self._keeps_order() and self.step_count % every == 0:

@@ -37,13 +37,18 @@ def insertion_height(cfg: Config, radii: np.ndarray) -> float:
     """Height [m] of the insertion region: the box, or taller so that the particles occupy at
     most INSERTION_FRACTION of it (random sequential addition jams near 0.38); the box itself
     for settle.placement = "overlapping"."""
+    return region_height(cfg, float(np.sum(4.0 / 3.0 * math.pi * radii**3)), float(radii.max()))
+
+
+def region_height(cfg: Config, solid: float, r_max: float) -> float:
+    """:func:`insertion_height` for spheres of volume ``solid`` [m^3] in all, the largest of
+    radius ``r_max`` [m] (the plan's and the validation's estimate, without the drawn radii)."""
     if cfg.settle.placement == "overlapping":
         return cfg.box.size[2]
     if cfg.box.insertion_height > 0:
         return cfg.box.insertion_height
     lx, ly, lz = cfg.box.size
-    solid = float(np.sum(4.0 / 3.0 * math.pi * radii**3))
-    return max(lz, solid / (INSERTION_FRACTION * lx * ly) + 2 * radii.max())
+    return max(lz, solid / (INSERTION_FRACTION * lx * ly) + 2 * r_max)
 
 
 def random_positions(radii: np.ndarray, lo, hi, rng: np.random.Generator, max_attempts: int = 2000) -> np.ndarray:

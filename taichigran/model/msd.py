@@ -23,6 +23,7 @@ time origins at once.
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -40,9 +41,17 @@ def log_spaced_lags(n_max: int, per_decade: int, spacing: str = "decades") -> np
 
     spacing ``"decades"`` (the on-the-fly grid): the points round(10^(k/per_decade)), a lattice that
     runs of any length share, plus ``n_max`` itself; ``"span"`` (the frame-based grid):
-    ceil(per_decade log10 n_max) + 1 points evenly spread in log from 1 to ``n_max``."""
+    ceil(per_decade log10 n_max) + 1 points evenly spread in log from 1 to ``n_max``.
+
+    A grid whose points lie closer than half a lag apart everywhere holds every lag 1..``n_max``:
+    it is returned as such, without the points (``per_decade`` at least 2 ln(10) ``n_max``, or
+    2 ln(n_max) ``n_max`` points for ``"span"``), so that no grid costs more than its lags."""
     if n_max < 1:
         return np.zeros(0, dtype=np.int64)
+    every_lag = (per_decade >= 2 * math.log(10) * n_max if spacing == "decades"
+                 else math.log10(n_max) * per_decade >= 2 * math.log(n_max) * n_max + 1)
+    if every_lag and spacing in ("decades", "span"):
+        return np.arange(1, n_max + 1, dtype=np.int64)
     if spacing == "decades":
         k = np.arange(0, int(np.floor(np.log10(n_max) * per_decade)) + 1)
         lags = np.unique(np.rint(10.0 ** (k / per_decade)).astype(np.int64))

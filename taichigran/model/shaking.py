@@ -57,6 +57,10 @@ class Sine:
         """max |w| [m]."""
         return self.amplitude
 
+    def peak_speed(self) -> float:
+        """max |w'| [m/s]: A 2 pi f."""
+        return self.amplitude * 2 * math.pi * self.frequency
+
 
 class TwoFrequency:
     """w = A sin(2 pi f t + phase) + A2 sin(2 pi f2 t + phase2) along z. No Gamma (the peak of
@@ -81,6 +85,10 @@ class TwoFrequency:
 
     def peak_offset(self) -> float:
         return self.first.amplitude + self.second.amplitude
+
+    def peak_speed(self) -> float:
+        """An upper bound of |w'| [m/s], reached where the two cosines peak together."""
+        return self.first.peak_speed() + self.second.peak_speed()
 
 
 class Taps:
@@ -110,6 +118,10 @@ class Taps:
 
     def peak_offset(self) -> float:
         return self.amplitude
+
+    def peak_speed(self) -> float:
+        """max |w'| [m/s]: A pi / tau, at a tap's start and end."""
+        return self.amplitude * math.pi / self.tap_duration
 
 
 class Ramp:
@@ -144,6 +156,11 @@ class Ramp:
 
     def peak_offset(self) -> float:
         return max(self.amplitude, self.amplitude_end)
+
+    def peak_speed(self) -> float:
+        """An upper bound of |w'| [m/s]: max(A, A_end) 2 pi f + |A_end - A| / T_ramp."""
+        return (max(self.amplitude, self.amplitude_end) * 2 * math.pi * self.frequency
+                + abs(self.amplitude_end - self.amplitude) / self.ramp_time)
 
 
 def horizontal(amplitude, frequency, phase=0.0) -> Sine:

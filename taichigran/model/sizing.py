@@ -5,6 +5,7 @@ from __future__ import annotations
 import math
 from typing import TYPE_CHECKING
 
+from ..errors import InputError
 from .stability import diameter_range
 
 if TYPE_CHECKING:  # model/ is below config/: the type only, for the reader
@@ -14,6 +15,10 @@ if TYPE_CHECKING:  # model/ is below config/: the type only, for the reader
 #: Systems below this many particles keep their fields in the caches of a small machine: the
 #: engine neither reorders their rows nor splits its list slots in two blocks (docs/performance.md).
 CACHE_RESIDENT_PARTICLES = 4096
+
+#: Taichi indexes a field with int32: the most entries one field may have (the neighbour list's
+#: N x capacity partner slots, the cells of the neighbour grid).
+MAX_FIELD_ENTRIES = 2**31 - 1
 
 #: Proven solutions of the Tammes problem: N points on a sphere cannot all be more than
 #: TAMMES_ANGLE[N] degrees apart (Fejes Toth 1943 for N <= 12; Robinson 1961 for N = 24; Musin
@@ -34,11 +39,12 @@ def list_capacity(r_min: float, r_max: float, skin: float) -> int:
     bound (disjoint balls of radius r_min within reach) is used where it is tighter. For the
     paper's spheres at a skin of 0.03 d, alpha = 56.8 degrees: at most 13 partners."""
     reach = 2.0 * r_max + skin + r_min
-    volume_bound = int(math.ceil(0.75 * (reach / r_min) ** 3))
+    ratio = reach / r_min
+    volume_bound = int(math.ceil(min(0.75 * ratio * ratio * ratio, 2.0**62)))  # 2^62: beyond any field
     sep = 2.0 * 0.98 * r_min
     far = r_min + r_max + skin
     near = r_min + 0.98 * r_min
-    num = sep * sep - (far - near) ** 2
+    num = sep * sep - (far - near) * (far - near)
     bound = volume_bound
     if num > 0:
         cos_alpha = 1.0 - num / (2.0 * far * far)
@@ -70,3 +76,42 @@ def config_capacity(cfg: Config) -> int:
     """Partner slots per particle for the size distribution and skin of cfg."""
     d_lo, d_hi = diameter_range(cfg)
     return list_capacity(0.5 * d_lo, 0.5 * d_hi, cfg.skin)
+
+
+def cell_grid(box, lid_height: float, axis: int, peak: float, cutoff: float) -> tuple[tuple, tuple, tuple]:
+    """(lo, hi, dims) of the neighbour grid: corners [m] and cells per axis. The grid covers the
+    box (up to the higher of box.size[2] and the lid) and, along the shaking ``axis``, the walls'
+    reach: ``peak`` [m] (the motion's largest offset) twice over plus ``cutoff`` [m] (2 r_max +
+    skin) past both walls; cells are at least ``cutoff`` wide. Cells are counted in floats, so
+    a grid too large for any field gives a large count (:func:`check_cell_grid`), never an
+    overflow."""
+    margins = [0.0, 0.0, 0.0]
+    margins[axis] = 2 * peak + cutoff
+    lo = tuple(0.0 - m for m in margins)
+    top = max(lid_height, float(box[2]))
+    hi = (float(box[0]) + margins[0], float(box[1]) + margins[1], top + margins[2])
+    dims = tuple(max(1, int(math.floor(min((h - l) / cutoff, 2.0**62)))) for l, h in zip(lo, hi))
+    return lo, hi, dims
+
+
+def check_cell_grid(dims, cutoff: float, peak: float, box) -> None:
+    """InputError naming box.size or shaking.amplitude (the larger part of the grid) when the
+    grid of ``dims`` cells has more than :data:`MAX_FIELD_ENTRIES`."""
+    cells = math.prod(dims)
+    if cells <= MAX_FIELD_ENTRIES:
+        return
+    if 2 * peak > max(box):
+        what = f"shaking.amplitude: the container's reach {peak:.3g} m"
+    else:
+        what = f"box.size = {list(box)} m"
+    raise InputError(f"{what} needs a neighbour grid of {cells:.3g} cells of {cutoff:.3g} m (2 r_max + skin), beyond "
+                     f"the {MAX_FIELD_ENTRIES} entries of a Taichi field (int32 indices)")
+
+
+def check_list_slots(n: int, capacity: int) -> None:
+    """InputError naming particles.count (and neighbor.skin where the capacity is large) when the
+    neighbour list's N x capacity slots exceed :data:`MAX_FIELD_ENTRIES`."""
+    if n * capacity > MAX_FIELD_ENTRIES:
+        raise InputError(f"particles.count = {n} with {capacity} partner slots per sphere (set by the diameters and "
+                         f"neighbor.skin) needs {n * capacity:.3g} neighbour-list slots, beyond the "
+                         f"{MAX_FIELD_ENTRIES} entries of a Taichi field (int32 indices)")

@@ -4,8 +4,13 @@ Each spring k with its dashpot gamma acting on a reduced mass m_eff is a damped 
 x'' = -omega^2 x - gamma_eff x', omega^2 = c k / m_eff, gamma_eff = c gamma, with c = 1 for the
 normal spring and c = 7/2 for a tangential one (the contact point of a solid sphere accelerates
 (1 + m r^2 / I) = 7/2 times faster than its centre). Central differences are stable for
-dt < (2 / omega) (sqrt(1 + zeta^2) - zeta), zeta = gamma_eff / (2 omega) (Belytschko & Hughes).
+dt < (2 / omega) (sqrt(1 + zeta^2) - zeta), zeta = gamma_eff / (2 omega) (Belytschko & Hughes),
+computed as 2 / (sqrt(omega^2 + gamma_eff^2 / 4) + gamma_eff / 2), the same number without the
+cancellation of the first form at large zeta (there dt < 1 / gamma_eff, not 0).
 Tangential springs count only where friction is on (xmu > 0: with xmu = 0, F_t = 0).
+
+The same oscillator, hit at speed v, reaches its deepest overlap (:func:`impact_overlap`)
+(v / omega) exp(-zeta omega t*), t* the time of that maximum.
 """
 
 from __future__ import annotations
@@ -30,8 +35,28 @@ def diameter_range(cfg: Config) -> tuple[float, float]:
 
 def _limit(k: float, gamma: float, m_eff: float) -> float:
     omega = math.sqrt(k / m_eff)
+    return 2.0 / (math.hypot(omega, 0.5 * gamma) + 0.5 * gamma)
+
+
+def impact_overlap(k: float, gamma: float, m_eff: float, speed: float) -> float:
+    """Deepest overlap [m] of a normal contact (spring k [N/m], dashpot gamma [1/s] on the reduced
+    mass m_eff [kg]: x'' = -omega^2 x - gamma x') entered at ``speed`` [m/s]: (v / omega)
+    exp(-zeta tau) with zeta = gamma / (2 omega) and tau = omega t* the phase of the maximum,
+    atan2(s, zeta) / s for s = sqrt(1 - zeta^2) (under-damped), 1 (critical), log(zeta + s) / s
+    for s = sqrt(zeta^2 - 1) (over-damped; v / gamma, to 1e-15, beyond zeta = 1e8)."""
+    omega = math.sqrt(k / m_eff)
     zeta = gamma / (2.0 * omega)
-    return (2.0 / omega) * (math.sqrt(1.0 + zeta * zeta) - zeta)
+    if zeta > 1e8:
+        return speed / gamma
+    if zeta < 1.0:
+        s = math.sqrt(1.0 - zeta * zeta)
+        tau = math.atan2(s, zeta) / s
+    elif zeta == 1.0:
+        tau = 1.0
+    else:
+        s = math.sqrt(zeta - 1.0) * math.sqrt(zeta + 1.0)
+        tau = math.log(zeta + s) / s
+    return speed / omega * math.exp(-zeta * tau)
 
 
 def spring_limits(cfg: Config, m_min: float | None = None) -> dict[str, float]:

@@ -2,8 +2,12 @@
 
 Every interval of the config is converted to a whole number of steps once, here:
 ``frame_every``, ``observable_every``, the shaking length ``shake_steps``, the (r)MSD waiting
-times and per-particle lags. :class:`Plan` also estimates settling time, memory, disk and wall
-time for ``taichigran presets`` and ``taichigran info``.
+times and per-particle lags; every other time the run counts in steps (settling, the hooks'
+``every`` and ``at``) is checked here to be countable (:data:`MAX_STEPS`). The sizes of the
+engine's fields are checked against their int32 indices (:mod:`taichigran.model.sizing`), and
+:meth:`Plan.check_memory` the whole run against this machine's memory, all before any Taichi
+field is made. :class:`Plan` also estimates settling time, memory, disk and wall time for
+``taichigran presets`` and ``taichigran info``.
 """
 
 from __future__ import annotations
@@ -18,8 +22,9 @@ import numpy as np
 
 from ..config import Config
 from ..errors import InputError
-from ..model.insertion import insertion_height
-from ..model.sizing import bytes_per_particle, config_capacity
+from ..model.insertion import region_height
+from ..model.sizing import bytes_per_particle, cell_grid, check_cell_grid, check_list_slots, config_capacity
+from ..model.stability import diameter_range
 from .msd import lag_steps_of_run
 from .triggers import At, Never, Periodic, steps_of
 
@@ -36,6 +41,66 @@ STEP_OVERHEAD_S = 5.0e-6
 PARTICLE_STEPS_PER_S = 1.0e7
 #: measurements of systems more than this factor smaller or larger than N are not used
 MEASURED_N_FACTOR = 3.0
+
+#: The most time steps a time of the config may span: steps are counted in int64 and step k is
+#: at k dt in f64, exact for whole numbers up to 2^53 (a run that long, at a microsecond a step,
+#: would take 285 years).
+MAX_STEPS = 2**53
+#: lag grids up to this many lags are built to count them (:attr:`Plan.n_lags`); beyond, the count
+#: is the grid's upper bound (memory and disk estimates of runs that are refused or never end)
+EXACT_LAG_COUNT = 10**6
+
+
+def steps_of_time(where: str, seconds: float, dt: float) -> int:
+    """``seconds`` [s] as a whole number of steps of ``dt``; InputError naming ``where``, the value and
+    :data:`MAX_STEPS` when it spans more."""
+    steps = seconds / dt
+    if not steps <= MAX_STEPS:
+        raise InputError(f"{where} = {seconds:g} s is {steps:.3g} steps of run.dt = {dt:g} s, beyond the "
+                         f"{MAX_STEPS:.3g} (2^53) steps a run can count")
+    return int(round(steps))
+
+
+def check_counts(cfg: Config) -> None:
+    """Every time of the config that the run counts in steps, countable (:func:`steps_of_time`)."""
+    dt = cfg.run.dt
+    times = [("shaking.duration", cfg.shaking.duration), ("settle.max_time", cfg.settle.max_time),
+             ("settle.check_interval", cfg.settle.check_interval), ("settle.time", cfg.settle.time),
+             ("output.frame_interval", cfg.output.frame_interval),
+             ("output.observable_interval", cfg.output.observable_interval)]
+    times += [("output.msd_per_particle_lags", lag) for lag in cfg.output.msd_per_particle_lags]
+    for name, hook in cfg.hooks.items():
+        times += [(f"hooks.{name}.every", hook.every)] + [(f"hooks.{name}.at", t) for t in hook.at]
+    for where, seconds in times:
+        steps_of_time(where, seconds, dt)
+
+
+def check_field_sizes(cfg: Config) -> None:
+    """The engine's fields indexable by int32 (:mod:`taichigran.model.sizing`): the neighbour list's
+    N x capacity slots, and the cell grid over the box and the container's reach. The grid is
+    counted with the largest spheres of the distribution (the engine counts it again with the
+    drawn ones, and with a user motion's own reach)."""
+    check_list_slots(cfg.particles.count, config_capacity(cfg))
+    lo, hi, dims, cutoff, peak, _ = _grid(cfg)
+    check_cell_grid(dims, cutoff, peak, cfg.box.size)
+
+
+def _grid(cfg: Config):
+    """(lo, hi, dims, cutoff, peak, axis) of the neighbour grid for the largest spheres."""
+    r_max = 0.5 * diameter_range(cfg)[1]
+    cutoff = 2 * r_max + cfg.skin
+    law = cfg.shaking.law()
+    axis, peak = (law.axis, law.peak_offset()) if law is not None else (2, abs(cfg.shaking.amplitude))
+    lo, hi, dims = cell_grid(cfg.box.size, insertion_height_estimate(cfg), axis, peak, cutoff)
+    return lo, hi, dims, cutoff, peak, axis
+
+
+def physical_memory() -> int | None:
+    """This machine's physical memory [bytes], None where the system does not say."""
+    try:
+        return os.sysconf("SC_PAGE_SIZE") * os.sysconf("SC_PHYS_PAGES")
+    except (AttributeError, OSError, ValueError):
+        return None
 
 
 @dataclass
@@ -64,6 +129,8 @@ class Plan:
         """Build and check the schedule; InputError names a nonsensical combination."""
         dt = cfg.run.dt
         o = cfg.output
+        check_counts(cfg)
+        check_field_sizes(cfg)
         shake_steps = int(round(cfg.shaking.duration / dt))
         notes = []
         if cfg.shaking.duration > 0 and shake_steps == 0:
@@ -139,19 +206,43 @@ class Plan:
 
     @property
     def n_lags(self) -> int:
+        """Lags of the on-the-fly (r)MSD grid; beyond :data:`EXACT_LAG_COUNT`, its upper bound (the
+        points of the grid or the steps of the run, whichever is fewer, plus the per-particle lags)."""
         if not self.waiting_steps:
             return 0
-        return len(lag_steps_of_run(self.shake_steps, self.cfg.output.msd_lags_per_decade, self.per_particle_lag_steps))
+        n, per_decade = self.shake_steps, self.cfg.output.msd_lags_per_decade
+        points = math.log10(max(n, 1)) * per_decade + 2  # the config's integers are within int64
+        bound = int(min(n, points)) + len(self.per_particle_lag_steps)
+        if bound > EXACT_LAG_COUNT:
+            return bound
+        return len(lag_steps_of_run(n, per_decade, self.per_particle_lag_steps))
 
     def memory_bytes(self) -> dict:
-        """Estimated memory [bytes]: engine fields, (r)MSD accumulator, one checkpoint copy."""
+        """Estimated memory [bytes]: engine fields (the cell grid's two int32 per cell included),
+        (r)MSD accumulator (its lag tables, and a dict entry of ~100 bytes per lag), one
+        checkpoint copy."""
         cfg = self.cfg
         n = cfg.particles.count
         per_particle_engine = bytes_per_particle(config_capacity(cfg))
-        engine = n * per_particle_engine
+        engine = n * per_particle_engine + 8 * (math.prod(_grid(cfg)[2]) + 1)
         w, p = len(self.waiting_steps), len(self.per_particle_lag_steps)
-        msd = n * 8 * (w * 12 + 5 * w * p) + 8 * 5 * w * max(self.n_lags, 1)
-        return {"engine": engine, "msd": msd, "checkpoint": engine + n * 8 * 23, "total": 2 * engine + msd + n * 8 * 23}
+        lags = max(self.n_lags, 1)
+        msd = n * 8 * (w * 12 + 5 * w * p) + 8 * 5 * w * lags + 100 * lags
+        checkpoint = n * (per_particle_engine + 8 * 23)
+        return {"engine": engine, "msd": msd, "checkpoint": checkpoint, "total": engine + checkpoint + msd}
+
+    def check_memory(self) -> None:
+        """InputError when the run's estimated memory (:meth:`memory_bytes`) exceeds this machine's
+        physical memory, naming the keys that set it."""
+        total, available = self.memory_bytes()["total"], physical_memory()
+        if available is None or total <= available:
+            return
+        o = self.cfg.output
+        raise InputError(
+            f"the run would allocate ~{total / 1e9:.3g} GB, more than this machine's {available / 1e9:.3g} GB: "
+            f"particles.count = {self.cfg.particles.count}, {len(self.waiting_steps)} output.msd_waiting_times x "
+            f"{len(self.per_particle_lag_steps)} output.msd_per_particle_lags per particle, {self.n_lags} lags "
+            f"(output.msd_lags_per_decade = {o.msd_lags_per_decade})")
 
     def disk_bytes(self) -> int:
         """Uncompressed size [bytes] of trajectory.h5 (gzip typically saves 10-30 % on these doubles)."""
@@ -171,7 +262,8 @@ class Plan:
 
 def insertion_height_estimate(cfg: Config) -> float:
     """Height [m] of the insertion region, as the engine computes it (for mean-size spheres)."""
-    return insertion_height(cfg, np.full(cfg.particles.count, 0.5 * cfg.particles.diameter))
+    r = 0.5 * cfg.particles.diameter
+    return region_height(cfg, cfg.particles.count * 4.0 / 3.0 * math.pi * r * r * r, r)
 
 
 def settle_estimate(cfg: Config) -> float:

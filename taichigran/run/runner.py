@@ -121,6 +121,7 @@ class Run:
         if cfg.initial.source:
             cfg = cfg.replace({"initial.from": os.path.abspath(os.path.expanduser(cfg.initial.source))})
         plan = Plan.from_config(cfg)
+        plan.check_memory()
         stability.check_time_step(cfg)
         if not cfg.initial.source:
             stability.check_time_step(cfg.settling_config())  # settle.xmu / settle.wall_xmu
