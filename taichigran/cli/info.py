@@ -29,10 +29,11 @@ def check_user_code(cfg) -> None:
 
 
 def run(args) -> int:
-    """Exit 2 (after printing everything) when the time step is unstable."""
+    """Exit 2 (after printing everything) when the time step is unstable or the run needs more
+    memory than this machine has."""
     from ..model import stability
     from ..model.shaking import describe as describe_motion
-    from ..run.plan import Plan
+    from ..run.plan import Plan, physical_memory
 
     cfg = load_preset_with_overrides(args.preset, args.set)
     check_user_code(cfg)
@@ -40,6 +41,8 @@ def run(args) -> int:
     limit, spring = stability.stability_limit(cfg)
     wall = plan.wall_time_estimate()
     mem = plan.memory_bytes()
+    available = physical_memory()
+    too_big = available is not None and mem["total"] > available
     print(cfg.to_toml())
     steps = (f"settle ~{plan.settle_steps_estimate:,} (~{plan.settle_estimate:.3g} s, at most "
              f"{cfg.settle.max_time:g} s) + shake {plan.shake_steps:,} ({cfg.shaking.duration:g} s)"
@@ -57,7 +60,8 @@ def run(args) -> int:
         ("steps", steps),
         ("output", f"{plan.n_frames} frames (every {plan.frame_every:,} steps), {plan.n_observables:,} observable rows, "
                    f"(r)MSD at {len(plan.waiting_steps)} waiting times x {plan.n_lags} lags"),
-        ("memory", f"~{format_bytes(mem['total'])} (engine {format_bytes(mem['engine'])}, (r)MSD {format_bytes(mem['msd'])})"),
+        ("memory", f"~{format_bytes(mem['total'])} (engine {format_bytes(mem['engine'])}, (r)MSD {format_bytes(mem['msd'])})"
+                   + (f"  MORE THAN THIS MACHINE'S {format_bytes(available)}" if too_big else "")),
         ("disk", f"trajectory.h5 ~{format_bytes(plan.disk_bytes())} (before compression)"),
         ("cost", f"~{format_seconds(wall['total'])} wall ({wall['seconds_per_step'] * 1e3:.3g} ms per step, "
                  f"{wall['source']}; arch {cfg.run.arch}, threads {cfg.run.threads or 'all'})"),
@@ -72,4 +76,4 @@ def run(args) -> int:
     width = max(len(k) for k, _ in lines)
     for k, v in lines:
         print(f"# {k:<{width}}  {v}")
-    return ExitCode.INPUT if cfg.run.dt >= limit else ExitCode.OK
+    return ExitCode.INPUT if cfg.run.dt >= limit or too_big else ExitCode.OK

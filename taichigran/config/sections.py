@@ -24,7 +24,8 @@ class Particles:
     """count: number of spheres; diameter [m] (mean); density [kg/m^3];
     polydispersity: relative width of the diameter distribution (0 = monodisperse; the standard
     deviation over the mean for ``gaussian``, the half-width over the mean for ``uniform``);
-    distribution: ``uniform`` or ``gaussian`` (truncated at +-2.5 sigma)."""
+    distribution: ``uniform`` or ``gaussian`` (truncated at +-2.5 sigma). Limits: masses within
+    f64; count x ~15 list slots <= 2^31 - 1 (int32 field indices); the run within the memory."""
 
     count: int = 20000
     diameter: float = 140e-6
@@ -37,7 +38,8 @@ class Particles:
 class Box:
     """size: container edge lengths [m], (Lx, Ly, Lz), walls at 0 and L;
     insertion_height: height [m] of the insertion region (0 = automatic: tall enough for a
-    random loose insertion at volume fraction 0.2); the top wall sits there until shaking starts."""
+    random loose insertion at volume fraction 0.2); the top wall sits there until shaking starts.
+    Limit: the neighbour grid over the box and the container's reach <= 2^31 - 1 cells."""
 
     size: list = field(default_factory=lambda: [0.004, 0.004, 0.004])
     insertion_height: float = 0.0
@@ -46,7 +48,9 @@ class Box:
 @dataclass
 class Contact:
     """Particle-particle gran/hooke/history: kn, kt [N/m]; gamma_n, gamma_t [1/s];
-    xmu: Coulomb yield ratio; dampflag: 1 = tangential damping on, 0 = off."""
+    xmu: Coulomb yield ratio; dampflag: 1 = tangential damping on, 0 = off. Limits (pair and
+    wall alike): sqrt(k / m) within f64; the overlap at the config's speeds and under the settled
+    bed's weight below a radius (:mod:`taichigran.config.validation`)."""
 
     kn: float = 33.81
     kt: float = 4.52
@@ -137,7 +141,9 @@ class Shaking:
 
     amplitude, amplitude2, amplitude_end [m]; frequency, frequency2 [Hz]; phase, phase2 [rad];
     tap_duration, tap_period, ramp_time, duration [s] (of shaking in a run). A built-in kind reads
-    only its keys (:data:`taichigran.model.shaking.KIND_KEYS`); the others are an error.
+    only its keys (:data:`taichigran.model.shaking.KIND_KEYS`); the others are an error. Limits:
+    periods and tap_duration > 2 run.dt (Nyquist); the peak speed within the contacts' reach
+    (:class:`Contact`); the amplitude within the grid's (:class:`Box`); duration <= 2^53 steps.
     """
 
     amplitude: float = 3e-5
@@ -203,9 +209,11 @@ class Neighbor:
 
 @dataclass
 class Run:
-    """dt: time step [s]; seed: RNG seed (insertion, sizes); arch: Taichi backend of the engine
-    (:data:`ENGINE_ARCHS`: cpu, cuda, or gpu for the best GPU backend, which must then be CUDA);
-    threads: CPU threads (0 = all cores)."""
+    """dt: time step [s]; seed: RNG seed (insertion, sizes), >= 0; arch: Taichi backend of the
+    engine (:data:`ENGINE_ARCHS`: cpu, cuda, or gpu for the best GPU backend, which must then be
+    CUDA); threads: CPU threads (0 = all cores; more than the cores run as the cores). dt: below
+    the springs' stability limit, >= the shortest contact time / 1e5 (finer resolves nothing);
+    every time of the config <= 2^53 steps (:data:`taichigran.run.plan.MAX_STEPS`)."""
 
     dt: float = 1e-7
     seed: int = 1
@@ -218,7 +226,8 @@ class Output:
     """What a preset-driven run writes (see ``taichigran.run``). Intervals in simulated seconds
     of shaking; 0 disables. msd_waiting_times [s] (shaking clock); msd_lags_per_decade;
     body_point_radius [m] (0 = d/2) of the body-fixed scatterer; checkpoint_every [s] of wall
-    clock; analyze: run ``taichigran analyze`` at the end."""
+    clock; analyze: run ``taichigran analyze`` at the end. Waiting times within shaking.duration;
+    lags >= one step; a grid finer than a step holds every step; its tables within the memory."""
 
     frame_interval: float = 0.01
     observable_interval: float = 1e-3

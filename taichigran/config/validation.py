@@ -205,13 +205,22 @@ def _validate_scales(cfg, solid: float) -> None:
                 raise InputError(f"{key} = {cfg.get(key):g} N/m on spheres of {m:g} kg: the contact frequency "
                                  f"sqrt(k / m) = {omega:g} 1/s is outside the range of f64 numbers")
     speed, source = _impact_speed(cfg, solid)
+    g_max, g_key = _strongest_gravity(cfg)
+    lx, ly, _ = cfg.box.size
+    layers = max(1.0, solid / (0.58 * lx * ly) / p.diameter)  # the settled bed's height in diameters
     for sec, m_eff in (("contact", m_max / 2.0), ("wall", m_max)):
         c = getattr(cfg, sec)
+        where = f"{'another sphere' if sec == 'contact' else 'a wall'} ({sec}.kn = {c.kn:g} N/m"
         depth = impact_overlap(c.kn, c.gamma_n, m_eff, speed)
         if not depth < MAX_OVERLAP_RADII * 0.5 * d_max:
-            raise InputError(f"{source} = {speed:.3g} m/s drives a sphere of {d_max:g} m {depth:.3g} m deep into "
-                             f"{'another' if sec == 'contact' else 'a wall'} ({sec}.kn = {c.kn:g} N/m, {sec}.gamma_n "
-                             f"= {c.gamma_n:g} 1/s), beyond its radius: the contacts cannot hold the spheres apart")
+            raise InputError(f"{source.format(speed=f'{speed:.3g} m/s')} drives a sphere of {d_max:g} m {depth:.3g} m "
+                             f"deep into {where}, {sec}.gamma_n = {c.gamma_n:g} 1/s), beyond its radius "
+                             f"{0.5 * d_max:g} m: the contacts cannot hold the spheres apart")
+        load = layers * m_max * g_max  # [N] the weight of the column above a sphere at the floor
+        if not load / c.kn < MAX_OVERLAP_RADII * 0.5 * d_max:
+            raise InputError(f"the weight of the settled bed ({layers:.3g} layers, {g_key} = {g_max:g} m/s^2) presses a "
+                             f"sphere of {d_max:g} m {load / c.kn:.3g} m deep into {where}), beyond its radius "
+                             f"{0.5 * d_max:g} m: the contacts cannot carry the bed")
     t_contact = min(math.pi * math.sqrt(m / k) for m, k in ((m_min / 2.0, cfg.contact.kn), (m_min, cfg.wall.kn)))
     if dt < t_contact / MAX_STEPS_PER_CONTACT:
         raise InputError(f"run.dt = {dt:g} s is below any useful time step: the shortest contact ({t_contact:.3g} s) "
@@ -230,21 +239,29 @@ def _validate_scales(cfg, solid: float) -> None:
 
 
 def _impact_speed(cfg, solid: float) -> tuple[float, str]:
-    """(speed [m/s], what it is): the larger of the container's peak speed (a built-in motion)
+    """(speed [m/s], what it is, with ``{speed}`` where the speed goes): the larger of the container's peak speed (a built-in motion)
     and the speed of a free fall from the top of the insertion region under the strongest
     gravity of the config."""
-    g = cfg.gravity
-    if g.schedule == "piecewise":
-        g_max = max(math.hypot(*v) if isinstance(v, list) else abs(v) for v in g.values)
-    else:
-        g_max = abs(g.g)
+    g_max, g_key = _strongest_gravity(cfg)
     height = region_height(cfg, solid, 0.5 * diameter_range(cfg)[1])
     fall = math.sqrt(2.0 * g_max * height)
     law = cfg.shaking.law()
     peak = law.peak_speed() if law is not None else 0.0
     if peak > fall:
-        keys = ", ".join(f"shaking.{k} = {getattr(cfg.shaking, k):g}" for k in KIND_KEYS[cfg.shaking.kind]
-                         if not k.startswith("phase"))
-        return peak, f"the container's peak speed ({keys})"
-    key = "gravity.values" if g.schedule == "piecewise" else "gravity.g"
-    return fall, f"the free fall from the insertion height {height:.3g} m ({key}: {g_max:g} m/s^2)"
+        keys = ", ".join(f"shaking.{k} = {getattr(cfg.shaking, k):g} {_UNITS[k.rstrip('2')]}"
+                         for k in KIND_KEYS[cfg.shaking.kind] if not k.startswith("phase"))
+        return peak, f"the container's peak speed {{speed}} ({keys})"
+    return fall, f"the free fall from the insertion height {height:.3g} m ({g_key} = {g_max:g} m/s^2) at {{speed}}"
+
+
+def _strongest_gravity(cfg) -> tuple[float, str]:
+    """(the largest |g| of the schedule [m/s^2], its key): a piecewise schedule's largest value,
+    else g (a function's reference)."""
+    g = cfg.gravity
+    if g.schedule == "piecewise":
+        return max(math.hypot(*v) if isinstance(v, list) else abs(v) for v in g.values), "gravity.values"
+    return abs(g.g), "gravity.g"
+
+
+_UNITS = {"amplitude": "m", "amplitude_end": "m", "frequency": "Hz", "tap_duration": "s", "tap_period": "s",
+          "ramp_time": "s"}

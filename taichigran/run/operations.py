@@ -152,7 +152,11 @@ class RecordObservable(Operation):
         last = self.writer.last_user_observable_step(self.name)
         if last is not None and last >= ctx.step:
             return
-        self.writer.write_user_observable(self.name, ctx.step, ctx.time, self.evaluate(ctx))
+        value, shape = self.evaluate(ctx), self.writer.user_observable_shape(self.name)
+        if value.shape != shape:
+            raise HookError(f"{self.label} returned an array of shape {value.shape} at shaking step {ctx.step}, "
+                            f"not the shape {shape} of its first value")
+        self.writer.write_user_observable(self.name, ctx.step, ctx.time, value)
 
 
 class RunCallback(Operation):

@@ -57,6 +57,11 @@ except ModuleNotFoundError:  # Python 3.10
 from ..config import Config, load_preset, resolve_preset_path
 from ..errors import InputError
 
+#: The most members a sweep file may expand to: each is a run directory, a Dask task and a line
+#: of the status table, and a sweep is expanded and validated whole at every start; a product
+#: beyond this is a typo in a range, a seed count or a list (the bundled sweeps have <= 100).
+MAX_MEMBERS = 10_000
+
 SWEEP_KEYS = ("description", "out")
 FAMILY_KEYS = ("name", "base", "seeds", "set", "vary", "zip", "override", "from")
 SEED_KEY = "run.seed"
@@ -143,6 +148,8 @@ def load_sweep(path, out_dir=None, threads: int | None = None) -> Sweep:
         if "from" in fam:
             _link_sources(name, fam["from"], members, ordered, out_dir, where)
         ordered.extend(members)
+    if len(ordered) > MAX_MEMBERS:
+        raise InputError(f"{where}: expands to {len(ordered)} members, beyond the {MAX_MEMBERS} a sweep may have")
     names = [m.name for m in ordered]
     dup = next((n for n in names if names.count(n) > 1), None)
     if dup:
@@ -203,10 +210,14 @@ def _expand_family(fam: dict, folder: str, where: str):
             raise InputError(f"{where}: the lists of zip table {i + 1} differ in length ({sorted(lengths)})")
         n = lengths.pop() if lengths else 0
         axes.append([{k: v[j] for k, v in lists.items()} for j in range(n)])
+    seeds = _seeds(fam.get("seeds"), base_cfg.run.seed, where)
+    count = math.prod(len(axis) for axis in axes) * len(seeds)
+    if count > MAX_MEMBERS:
+        raise InputError(f"{where}: expands to {count} members ({' x '.join(str(len(a)) for a in axes + [seeds])}), "
+                         f"beyond the {MAX_MEMBERS} a sweep may have")
     varied = [k for axis in axes for k in (axis[0] if axis else {})]
     if len(set(varied)) != len(varied) or SEED_KEY in varied:
         raise InputError(f"{where}: a key is varied twice, or run.seed is varied (use 'seeds')")
-    seeds = _seeds(fam.get("seeds"), base_cfg.run.seed, where)
     rules = _overrides(fam.get("override", []), where)
     labels = _labels(varied)
     members = []
@@ -244,18 +255,21 @@ def _values(spec, where) -> list:
         if not ({"start", "stop"} <= keys and len(keys & {"num", "step"}) == 1 and keys <= {"start", "stop", "num", "step"}):
             raise InputError(f"{where}: a range is {{ start, stop, num }} or {{ start, stop, step }}, got {sorted(keys)}")
         start, stop = spec["start"], spec["stop"]
-        if not all(isinstance(x, (int, float)) and not isinstance(x, bool) for x in spec.values()):
-            raise InputError(f"{where}: the range's start, stop, num/step must be numbers")
+        if not all(isinstance(x, (int, float)) and not isinstance(x, bool) and math.isfinite(x) for x in spec.values()):
+            raise InputError(f"{where}: the range's start, stop, num/step must be finite numbers")
         if "num" in spec:
             num = spec["num"]
             if not isinstance(num, int) or num < 1:
                 raise InputError(f"{where}: num must be a positive integer, got {num!r}")
         else:
             step = spec["step"]
-            if step == 0 or (stop - start) / step < -1e-9:
+            span = (stop - start) / step if step else math.nan
+            if not span >= -1e-9 or not math.isfinite(span):
                 raise InputError(f"{where}: step {step!r} does not lead from {start!r} to {stop!r}")
-            num = int(math.floor((stop - start) / step + 1e-9)) + 1
+            num = min(int(math.floor(span + 1e-9)) + 1, MAX_MEMBERS + 1)  # more are refused with the family
             stop = start + (num - 1) * step
+        if num > MAX_MEMBERS:
+            raise InputError(f"{where}: the range has {num} values, beyond the {MAX_MEMBERS} members a sweep may have")
         if num == 1:
             return [start]
         values = [start + (stop - start) * i / (num - 1) for i in range(num)]
@@ -269,8 +283,8 @@ def _seeds(spec, default: int, where) -> list:
     if spec is None:
         return [default]
     if isinstance(spec, int) and not isinstance(spec, bool):
-        if spec < 1:
-            raise InputError(f"{where}: seeds must be >= 1, got {spec}")
+        if not 1 <= spec <= MAX_MEMBERS:
+            raise InputError(f"{where}: seeds must be a count from 1 to {MAX_MEMBERS}, got {spec}")
         return list(range(1, spec + 1))
     if isinstance(spec, list) and spec and all(isinstance(s, int) and not isinstance(s, bool) for s in spec):
         if len(set(spec)) != len(spec):

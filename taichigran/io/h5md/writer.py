@@ -331,6 +331,10 @@ class TrajectoryWriter:
         """{name: rows} of the user observables."""
         return {name: int(g["step"].shape[0]) for name, g in self._user.items()}
 
+    def user_observable_shape(self, name: str) -> tuple:
+        """The shape of one value of the user observable ``name`` (fixed at creation)."""
+        return tuple(self._user[name]["value"].shape[1:])
+
     def last_user_observable_step(self, name: str) -> int | None:
         d = self._user[name]["step"]
         return int(d[d.shape[0] - 1]) if d.shape[0] else None
