@@ -32,6 +32,7 @@ import numpy as np
 from ..config import PACKING_DEFINITIONS, Config
 from ..errors import InputError
 from ..model import shaking
+from ..model.stability import diameter_range
 
 
 #: the record of the chosen source state, in the new run directory
@@ -58,11 +59,26 @@ class InitialState:
 
 def frame_packing_fractions(position, radius, box=None) -> dict:
     """definition -> (T,) packing fractions of frames: position (T,N,3) [m], radius (N,) [m],
-    box the containers (a :class:`~taichigran.model.box.Box` of (T,3) corners, or None)."""
+    box the containers (a :class:`~taichigran.model.box.Box` of (T,3) corners, or None). NaN for
+    a frame of a damaged source (a position, radius or corner that is not finite, a radius <= 0),
+    which the packing fractions do not take."""
     from ..analysis.packing import PackingFraction
+    from ..model.box import Box
 
-    pf = PackingFraction().compute(position, radius, box)
-    return {d: np.atleast_1d(np.asarray(getattr(pf, d), dtype=float)) for d in PACKING_DEFINITIONS}
+    position, radius = np.asarray(position, dtype=np.float64), np.asarray(radius, dtype=np.float64)
+    out = {d: np.full(len(position), np.nan) for d in PACKING_DEFINITIONS}
+    if position.ndim != 3 or position.shape[2] != 3 or radius.shape != position.shape[1:2]:
+        return out
+    good = np.isfinite(position).all(axis=(1, 2)) & bool(np.all(np.isfinite(radius)) and np.all(radius > 0))
+    if box is not None:
+        corners = np.concatenate([np.atleast_2d(box.lower), np.atleast_2d(box.upper)], axis=1)
+        good &= np.isfinite(corners).all(axis=1)
+    if good.any():
+        sub = None if box is None else Box(np.atleast_2d(box.lower)[good], np.atleast_2d(box.upper)[good])
+        pf = PackingFraction().compute(position[good], radius, sub)
+        for d in PACKING_DEFINITIONS:
+            out[d][good] = np.atleast_1d(np.asarray(getattr(pf, d), dtype=float))
+    return out
 
 
 def first_crossing(times, phis, target: float, definition: str, where: str) -> int:
@@ -104,18 +120,25 @@ def resolve_source(path: str) -> tuple[str, str]:
         raise InputError(f"initial.from = {path}: the folder holds neither trajectory.h5 nor checkpoint.h5")
     if not os.path.exists(path):
         raise InputError(f"initial.from = {path}: no such run directory or file")
+    if os.path.getsize(path) == 0:
+        raise InputError(f"initial.from = {path} is an empty file")
     from .initial_lammps import lammps_kind
 
     kind = lammps_kind(path)
     if kind is not None:
         return kind, path
+    import h5py
+
+    if not h5py.is_hdf5(path):
+        raise InputError(f"initial.from = {path} is not a readable HDF5 file (no HDF5 signature: a trajectory or "
+                         "checkpoint corrupt or truncated, or another kind of file) nor a LAMMPS data or dump file")
     try:
         with open_readonly(path) as f:
             if "h5md" in f:
                 return "trajectory", path
             if "engine" in f and "state" in f:
                 return "checkpoint", path
-    except OSError as exc:
+    except (OSError, RuntimeError, KeyError, ValueError) as exc:  # h5py's errors of a damaged file
         first = str(exc).strip().splitlines()[0] if str(exc).strip() else type(exc).__name__
         raise InputError(f"initial.from = {path} is not a readable HDF5 file, corrupt or truncated ({first})") from None
     raise InputError(f"initial.from = {path} is neither a taichigran trajectory nor a checkpoint "
@@ -127,7 +150,15 @@ def load_initial_state(cfg: Config, motion=None) -> InitialState:
     (``motion``: its :class:`~taichigran.engine.container.ContainerMotion`; default the
     sinusoid of cfg.shaking). InputError for an unreadable source, a threshold not crossed by
     densification (:func:`first_crossing`), a single state with a threshold, a particle count
-    that differs from particles.count, or particles outside the new box."""
+    that differs from particles.count, values the engine cannot take (not finite, a zero
+    orientation, radii outside cfg's size distribution), or particles outside the new box. The
+    packing fractions of a damaged source's frames are computed without numpy's warnings (the
+    state chosen is checked)."""
+    with np.errstate(all="ignore"):
+        return _load_initial_state(cfg, motion)
+
+
+def _load_initial_state(cfg: Config, motion) -> InitialState:
     kind, path = resolve_source(cfg.initial.source)
     target, rise = cfg.initial.at_packing_fraction, cfg.initial.at_packing_fraction_rise
     definition = cfg.initial.packing_definition
@@ -192,6 +223,7 @@ def load_initial_state(cfg: Config, motion=None) -> InitialState:
     n = len(state["radius"])
     if n != cfg.particles.count:
         raise InputError(f"initial.from has {n} particles but particles.count = {cfg.particles.count}")
+    _check_values(path, state, cfg)
     pos = np.array(state["position"], dtype=np.float64)
     vel = np.array(state["velocity"], dtype=np.float64)
     pos -= _as_vector(w_src)
@@ -217,6 +249,28 @@ def load_initial_state(cfg: Config, motion=None) -> InitialState:
         description=f"{where}, packing fraction {phis_text}", source_time=float(t_src), packing_fraction=phi,
         record=record,
     )
+
+
+def _check_values(path, state: dict, cfg: Config) -> None:
+    """InputError naming the first particle of ``state`` the engine cannot take: a value that is not
+    finite, an orientation of zero length, or a radius outside the range of cfg's size
+    distribution (the neighbour grid and list are sized for that range)."""
+    for name in ("position", "velocity", "angular_velocity", "orientation", "radius"):
+        a = np.asarray(state[name], dtype=np.float64)
+        bad = np.nonzero(~np.isfinite(a.reshape(len(a), -1)).all(axis=1))[0]
+        if bad.size:
+            raise InputError(f"initial.from = {path}: particle {int(bad[0])} has a {name} that is not finite "
+                             f"({bad.size} particles)")
+    q = np.linalg.norm(np.asarray(state["orientation"], dtype=np.float64), axis=1)
+    if np.any(q == 0):
+        raise InputError(f"initial.from = {path}: particle {int(np.argmin(q))} has an orientation of zero length")
+    r = np.asarray(state["radius"], dtype=np.float64)
+    lo, hi = (0.5 * d for d in diameter_range(cfg))
+    bad = np.nonzero((r < lo * (1 - 1e-9)) | (r > hi * (1 + 1e-9)))[0]
+    if bad.size:
+        raise InputError(f"initial.from = {path}: particle {int(bad[0])} has radius {r[bad[0]]:g} m, outside "
+                         f"{lo:g}-{hi:g} m, the radii of particles.diameter = {cfg.particles.diameter:g} m and its "
+                         f"polydispersity ({bad.size} particles)")
 
 
 def _finite(x):

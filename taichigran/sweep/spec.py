@@ -129,6 +129,8 @@ def load_sweep(path, out_dir=None, threads: int | None = None) -> Sweep:
         raise InputError(f"{where}: unknown table '{sorted(unknown)[0]}' (expected [sweep] and [[family]])")
     head = _table(data.get("sweep", {}), f"{where}: [sweep]")
     _check_keys(head, SWEEP_KEYS, f"{where}: [sweep]")
+    if not isinstance(head.get("out", ""), str):
+        raise InputError(f"{where}: [sweep] out must be a path (a string), got {head['out']!r}")
     families = data.get("family")
     if not isinstance(families, list) or not families or not all(isinstance(f, dict) for f in families):
         raise InputError(f"{where}: needs at least one [[family]] table")
@@ -202,6 +204,8 @@ def _expand_family(fam: dict, folder: str, where: str):
     zips = fam.get("zip", [])
     if isinstance(zips, dict):
         zips = [zips]
+    if not isinstance(zips, list):
+        raise InputError(f"{where}: zip must be a table of lists ([[family.zip]]), got {zips!r}")
     for i, group in enumerate(zips):
         group = _table(group, f"{where}: zip")
         lists = {_dotted(k, f"{where}, zip"): _values(v, f"{where}, zip.{k}") for k, v in group.items()}
@@ -296,6 +300,8 @@ def _seeds(spec, default: int, where) -> list:
 def _overrides(rules, where) -> list:
     if isinstance(rules, dict):
         rules = [rules]
+    if not isinstance(rules, list):
+        raise InputError(f"{where}: override must be a table of where and set ([[family.override]]), got {rules!r}")
     out = []
     for i, rule in enumerate(rules):
         rule = _table(rule, f"{where}: override")
@@ -350,7 +356,7 @@ def _family_order(families: dict, where: str) -> list:
             continue
         src = _table(src, f"{where}, family '{name}': from")
         _check_keys(src, ("family", "where"), f"{where}, family '{name}': from")
-        if src.get("family") not in families:
+        if not isinstance(src.get("family"), str) or src["family"] not in families:
             raise InputError(f"{where}, family '{name}': from.family {src.get('family')!r} is not a family of this sweep")
         deps[name] = src["family"]
     order, done = [], set()
