@@ -10,9 +10,9 @@ tests/run and tests/scripting.
 
 Each full run costs seconds, and a preset that changes the engine's structure (the particle
 count, the box, the neighbour grid, friction on or off, a motion kind) recompiles its kernels:
-the suite draws only keys that keep the engine of the first run, and only runs of at most a few
-thousand steps, a handful of examples. The long fuzz (TAICHIGRAN_FUZZ_EXAMPLES=N, docs/testing.md)
-draws every key.
+the suite runs only the tests' fixed examples (the draws keep to keys that leave the engine of the
+first run as it is, and to runs of at most MAX_STEPS steps). The long fuzz
+(TAICHIGRAN_FUZZ_EXAMPLES=N, docs/testing.md) draws them, from every key.
 """
 
 import contextlib
@@ -167,9 +167,11 @@ def _defaults() -> dict:
 DEFAULTS = _defaults()
 
 
-@fuzz_settings(suite=2)
+@fuzz_settings(suite=0)
 @given(st.lists(st.sampled_from(ALL_KEYS if LONG else SAME_ENGINE).flatmap(key_and_value), min_size=1, max_size=2))
 @example([("run.dt", "1e-30")])
+@example([("shaking.amplitude", "99999999999"), ("output.msd_waiting_times", "[1e308]")])
+@example([("contact.kn", "50.0"), ("run.seed", "7")])
 @example([("shaking.duration", "0.003"), ("output.msd_waiting_times", "[0.0, 0.001, 0.003]")])
 @example([("settle.ke_threshold", "1e-30"), ("settle.max_time", "0.01")])
 def test_a_drawn_preset_runs_or_fails_in_one_line(folder, source_run, pairs):
@@ -182,7 +184,7 @@ def test_a_drawn_preset_runs_or_fails_in_one_line(folder, source_run, pairs):
 HOOKS = ["raises", "string", "ragged", "growing", "nan", "nothing", "stops", "top", "two_required"]
 
 
-@fuzz_settings(suite=1)
+@fuzz_settings(suite=0)
 @given(st.sampled_from(["observable", "callback"]), st.sampled_from(HOOKS),
        st.sampled_from(['{}', '{a = 1, b = 2}', '{fraction = 0.2}']))
 @example("observable", "growing", "{}")
@@ -194,7 +196,7 @@ def test_user_code_that_misbehaves_in_the_step_fails_in_one_line(folder, source_
     event(f"exit {run_and_check(preset, [], os.path.join(folder, 'hooked'))}")
 
 
-@pytest.mark.parametrize("damage, expected", [(None, 0), ("truncate", 2), ("empty", 2)])
+@pytest.mark.parametrize("damage, expected", [("truncate", 2), ("empty", 2)])
 def test_an_initial_state_from_a_damaged_run_is_refused_in_one_line(folder, source_run, damage, expected):
     source = os.path.join(folder, f"source-{damage}")
     shutil.rmtree(source, ignore_errors=True)

@@ -127,3 +127,18 @@ def test_pair_slots_owner_history_and_pushes():
         for k in range(6):
             assert bool((wall_sheared[i] >> k) & 1) == bool(wall_shear[i, k].any())
     assert np.any(wall_sheared != 0)
+
+
+def test_steps_beyond_a_launch_are_split_into_launches_bitwise(monkeypatch):
+    """A kernel launch takes its step count as an int32: longer steps go in launches of at most
+    MAX_LAUNCH_STEPS, with the same trajectory (here launches of 7 steps)."""
+    from taichigran.engine import simulation
+
+    a = trajectory(frictional_pile(), [3000, 3000])
+    monkeypatch.setattr(simulation, "MAX_LAUNCH_STEPS", 7)
+    sim, launches = frictional_pile(), []
+    advance = sim._advance
+    monkeypatch.setattr(sim, "_advance", lambda n: (launches.append(n), advance(n)))
+    b = trajectory(sim, [6000])
+    assert sum(launches) == 6000 and max(launches) == 7
+    assert np.array_equal(a[-1], b[-1])

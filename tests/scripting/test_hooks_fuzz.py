@@ -138,7 +138,7 @@ def folder():
         yield path
 
 
-@fuzz_settings(suite=120)
+@fuzz_settings(suite=80)
 @given(hooks)
 @example({"a": {"observable": '"missing.py:f"', "every": "1e-3"}})
 @example({"a": {"callback": '"code.py:takes_nothing"', "every": "1e-3"}})

@@ -19,7 +19,7 @@ import json
 import math
 import os
 
-from hypothesis import HealthCheck, settings
+from hypothesis import HealthCheck, Phase, settings
 from hypothesis import strategies as st
 
 #: examples per test of the long fuzz (0: the suite's fixed sets)
@@ -27,11 +27,13 @@ LONG = int(os.environ.get("TAICHIGRAN_FUZZ_EXAMPLES", "0") or 0)
 
 
 def fuzz_settings(suite: int):
-    """``suite`` derandomized examples in the suite, TAICHIGRAN_FUZZ_EXAMPLES random ones in the long
-    fuzz; no deadline (a run's time is not the property), no example database."""
-    return settings(max_examples=LONG or suite, derandomize=not LONG, deadline=None, database=None,
-                    suppress_health_check=[HealthCheck.too_slow, HealthCheck.function_scoped_fixture,
-                                           HealthCheck.filter_too_much, HealthCheck.data_too_large])
+    """``suite`` derandomized examples in the suite (0: only the test's ``@example``s, for the
+    whole runs), TAICHIGRAN_FUZZ_EXAMPLES random ones in the long fuzz; no deadline (a run's time is
+    not the property), no example database."""
+    phases = [Phase.explicit] if not (LONG or suite) else [Phase.explicit, Phase.reuse, Phase.generate, Phase.shrink]
+    return settings(max_examples=LONG or suite or 1, derandomize=not LONG, deadline=None, database=None,
+                    phases=phases, suppress_health_check=[HealthCheck.too_slow, HealthCheck.function_scoped_fixture,
+                                                          HealthCheck.filter_too_much, HealthCheck.data_too_large])
 
 
 #: the values of the issue's mutations and their neighbours: signs, zero, the ends of f64, NaN and
