@@ -81,18 +81,16 @@ def check_field_sizes(cfg: Config) -> None:
     counted with the largest spheres of the distribution (the engine counts it again with the
     drawn ones, and with a user motion's own reach)."""
     check_list_slots(cfg.particles.count, config_capacity(cfg))
-    lo, hi, dims, cutoff, peak, _ = _grid(cfg)
-    check_cell_grid(dims, cutoff, peak, cfg.box.size)
+    check_cell_grid(*_grid(cfg), cfg.box.size)
 
 
-def _grid(cfg: Config):
-    """(lo, hi, dims, cutoff, peak, axis) of the neighbour grid for the largest spheres."""
-    r_max = 0.5 * diameter_range(cfg)[1]
-    cutoff = 2 * r_max + cfg.skin
+def _grid(cfg: Config) -> tuple[tuple, float, float]:
+    """(cells per axis, cutoff [m], the container's reach [m]) of the neighbour grid for the
+    largest spheres of the distribution (a user motion's reach taken as its amplitude)."""
+    cutoff = diameter_range(cfg)[1] + cfg.skin
     law = cfg.shaking.law()
     axis, peak = (law.axis, law.peak_offset()) if law is not None else (2, abs(cfg.shaking.amplitude))
-    lo, hi, dims = cell_grid(cfg.box.size, insertion_height_estimate(cfg), axis, peak, cutoff)
-    return lo, hi, dims, cutoff, peak, axis
+    return cell_grid(cfg.box.size, insertion_height_estimate(cfg), axis, peak, cutoff)[2], cutoff, peak
 
 
 def physical_memory() -> int | None:
@@ -224,7 +222,7 @@ class Plan:
         cfg = self.cfg
         n = cfg.particles.count
         per_particle_engine = bytes_per_particle(config_capacity(cfg))
-        engine = n * per_particle_engine + 8 * (math.prod(_grid(cfg)[2]) + 1)
+        engine = n * per_particle_engine + 8 * (math.prod(_grid(cfg)[0]) + 1)
         w, p = len(self.waiting_steps), len(self.per_particle_lag_steps)
         lags = max(self.n_lags, 1)
         msd = n * 8 * (w * 12 + 5 * w * p) + 8 * 5 * w * lags + 100 * lags
