@@ -57,11 +57,17 @@ class InitialState:
     record: dict = field(default_factory=dict)
 
 
+#: the widest spread of spheres, in diameters, whose packing fraction is computed without a box
+MAX_SPREAD = 1e5
+
+
 def frame_packing_fractions(position, radius, box=None) -> dict:
     """definition -> (T,) packing fractions of frames: position (T,N,3) [m], radius (N,) [m],
     box the containers (a :class:`~taichigran.model.box.Box` of (T,3) corners, or None). NaN for
-    a frame of a damaged source (a position, radius or corner that is not finite, a radius <= 0),
-    which the packing fractions do not take."""
+    a frame of a damaged source, which the packing fractions do not take: a position, radius or
+    corner that is not finite, a radius <= 0, a centre beyond its box by more than the box's size
+    (or, without a box, spheres spread over more than MAX_SPREAD diameters: the solid-fraction
+    profile would need as many bins)."""
     from ..analysis.packing import PackingFraction
     from ..model.box import Box
 
@@ -70,9 +76,15 @@ def frame_packing_fractions(position, radius, box=None) -> dict:
     if position.ndim != 3 or position.shape[2] != 3 or radius.shape != position.shape[1:2]:
         return out
     good = np.isfinite(position).all(axis=(1, 2)) & bool(np.all(np.isfinite(radius)) and np.all(radius > 0))
+    x = np.where(good[:, None, None], position, 0.0)
     if box is not None:
-        corners = np.concatenate([np.atleast_2d(box.lower), np.atleast_2d(box.upper)], axis=1)
-        good &= np.isfinite(corners).all(axis=1)
+        lower, upper = np.atleast_2d(box.lower), np.atleast_2d(box.upper)
+        good &= np.isfinite(lower).all(axis=1) & np.isfinite(upper).all(axis=1)
+        lower, upper = np.where(good[:, None], lower, 0.0), np.where(good[:, None], upper, 1.0)
+        size = upper - lower
+        good &= ((x >= (lower - size)[:, None, :]) & (x <= (upper + size)[:, None, :])).all(axis=(1, 2))
+    elif radius.size:
+        good &= (x.max(axis=1) - x.min(axis=1)).max(axis=1) <= MAX_SPREAD * 2 * radius.mean()
     if good.any():
         sub = None if box is None else Box(np.atleast_2d(box.lower)[good], np.atleast_2d(box.upper)[good])
         pf = PackingFraction().compute(position[good], radius, sub)

@@ -129,6 +129,7 @@ TOKENS = ["nan", "inf", "-inf", "abc", "1e308", "-1e308", "0", "-1", "", "1 2", 
 @example("dump.lammpstrj", [("token", 0.6, 2, "nan")])
 @example("dump.lammpstrj", [("token", 0.6, 5, "-1")])
 @example("data.lammps", [("token", 0.0, 0, "")])
+@example("dump.lammpstrj", [("token", 1.0, 4, "1e308")])
 def test_an_edited_lammps_file_is_read_or_refused_in_one_line(sources, kind, edits):
     paths, cfgs = sources
     with open(paths[kind]) as fh:
