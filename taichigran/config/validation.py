@@ -218,8 +218,8 @@ def _validate_scales(cfg, solid: float) -> None:
                              f"{0.5 * d_max:g} m: the contacts cannot hold the spheres apart")
         load = layers * m_max * g_max  # [N] the weight of the column above a sphere at the floor
         if not load / c.kn < MAX_OVERLAP_RADII * 0.5 * d_max:
-            raise InputError(f"the weight of the settled bed ({layers:.3g} layers, {g_key} = {g_max:g} m/s^2) presses a "
-                             f"sphere of {d_max:g} m {load / c.kn:.3g} m deep into {where}), beyond its radius "
+            raise InputError(f"the weight of the settled bed ({layers:.3g} layers, {g_key} = {g_max:g} m/s^2) "
+                             f"presses a sphere of {d_max:g} m {load / c.kn:.3g} m deep into {where}), beyond its radius "
                              f"{0.5 * d_max:g} m: the contacts cannot carry the bed")
     t_contact = min(math.pi * math.sqrt(m / k) for m, k in ((m_min / 2.0, cfg.contact.kn), (m_min, cfg.wall.kn)))
     if dt < t_contact / MAX_STEPS_PER_CONTACT:
@@ -239,9 +239,9 @@ def _validate_scales(cfg, solid: float) -> None:
 
 
 def _impact_speed(cfg, solid: float) -> tuple[float, str]:
-    """(speed [m/s], what it is, with ``{speed}`` where the speed goes): the larger of the container's peak speed (a built-in motion)
-    and the speed of a free fall from the top of the insertion region under the strongest
-    gravity of the config."""
+    """(speed [m/s], what it is, with ``{speed}`` where the speed goes): the larger of the
+    container's peak speed (a built-in motion) and the speed of a free fall from the top of the
+    insertion region under the strongest gravity of the config."""
     g_max, g_key = _strongest_gravity(cfg)
     height = region_height(cfg, solid, 0.5 * diameter_range(cfg)[1])
     fall = math.sqrt(2.0 * g_max * height)

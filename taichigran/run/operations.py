@@ -119,7 +119,7 @@ def _call_hook(label, func, ctx, params):
         return func(ctx, **params)
     except HookError:
         raise
-    except Exception as exc:
+    except (Exception, SystemExit) as exc:  # sys.exit() in user code ends no run: ctx.stop() does
         raise HookError(f"{label} raised {type(exc).__name__} at shaking step {ctx.step}: {exc}") from exc
 
 

@@ -60,7 +60,7 @@ def _import_file(path: str, spec: str, what: str):
     sys.modules[mod_name] = mod
     try:
         file_spec.loader.exec_module(mod)
-    except Exception as exc:  # the user's module failed at import: one line, naming it
+    except (Exception, SystemExit) as exc:  # the user's module failed at import: one line, naming it
         del sys.modules[mod_name]
         raise InputError(f"{what} {spec!r}: importing {path} failed: {type(exc).__name__}: {exc}") from None
     return mod
@@ -74,7 +74,7 @@ def _import_module(module: str, spec: str, what: str):
             raise InputError(f"{what} {spec!r}: no module {module!r} (no file {module}.py next to the "
                              "preset, and none on the Python path)") from None
         raise InputError(f"{what} {spec!r}: importing {module} failed: {exc}") from None
-    except Exception as exc:
+    except (Exception, SystemExit) as exc:
         raise InputError(f"{what} {spec!r}: importing {module} failed: {type(exc).__name__}: {exc}") from None
 
 

@@ -259,7 +259,8 @@ def _values(spec, where) -> list:
         if not ({"start", "stop"} <= keys and len(keys & {"num", "step"}) == 1 and keys <= {"start", "stop", "num", "step"}):
             raise InputError(f"{where}: a range is {{ start, stop, num }} or {{ start, stop, step }}, got {sorted(keys)}")
         start, stop = spec["start"], spec["stop"]
-        if not all(isinstance(x, (int, float)) and not isinstance(x, bool) and math.isfinite(x) for x in spec.values()):
+        if not all(isinstance(x, (int, float)) and not isinstance(x, bool) and math.isfinite(x)
+                   for x in spec.values()):
             raise InputError(f"{where}: the range's start, stop, num/step must be finite numbers")
         if "num" in spec:
             num = spec["num"]

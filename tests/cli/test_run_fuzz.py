@@ -95,6 +95,10 @@ def stops(ctx, **params):
 
 def two_required(ctx, a, b):
     return a + b
+
+def exits(ctx, **params):
+    import sys
+    sys.exit(0)
 """
 
 
@@ -181,14 +185,14 @@ def test_a_drawn_preset_runs_or_fails_in_one_line(folder, source_run, pairs):
     event(f"exit {run_and_check(preset, sets, os.path.join(folder, 'fuzz'))}")
 
 
-HOOKS = ["raises", "string", "ragged", "growing", "nan", "nothing", "stops", "top", "two_required"]
+HOOKS = ["raises", "string", "ragged", "growing", "nan", "nothing", "stops", "top", "two_required", "exits"]
 
 
 @fuzz_settings(suite=0)
 @given(st.sampled_from(["observable", "callback"]), st.sampled_from(HOOKS),
        st.sampled_from(['{}', '{a = 1, b = 2}', '{fraction = 0.2}']))
 @example("observable", "growing", "{}")
-@example("callback", "raises", "{}")
+@example("callback", "exits", "{}")
 def test_user_code_that_misbehaves_in_the_step_fails_in_one_line(folder, source_run, kind, name, params):
     preset = os.path.join(folder, f"hook-{kind}-{name}.toml")
     with open(preset, "w") as fh:

@@ -61,7 +61,8 @@ def test_a_shaking_period_must_last_more_than_two_steps(kind, key, extra):
 
 def test_a_tap_shorter_than_two_steps_is_refused():
     taps = {"shaking.kind": "taps", "shaking.amplitude": 1e-9, "shaking.tap_period": 1e-3}
-    refused(r"shaking.tap_duration = 2e-06 s is not longer than two time steps", **taps, **{"shaking.tap_duration": 2e-6})
+    refused(r"shaking.tap_duration = 2e-06 s is not longer than two time steps", **taps,
+            **{"shaking.tap_duration": 2e-6})
     quick(**taps, **{"shaking.tap_duration": 2.1e-6})
 
 

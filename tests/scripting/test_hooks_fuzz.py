@@ -81,12 +81,14 @@ CODE = textwrap.dedent('''
         return 0
 ''')
 MODULES = {"code.py": CODE, "broken.py": "def f(:\n", "raising.py": "raise RuntimeError('at import')\n",
+           "exits.py": "import sys\nsys.exit(0)\n",
            "needs.py": "import nosuch_package_of_taichigran_tests\n"}
 NAMES = ["top", "takes_nothing", "two_required", "keyword_only", "anything", "raises", "string", "ragged",
          "growing", "nan", "nothing", "stops", "VALUE", "Thing", "drag", "short", "not_a_func", "nosuch", "np.pi",
          "Thing.__init__"]
 SPECS = ([f'"code.py:{n}"' for n in NAMES] + [f'"code:{n}"' for n in ("top", "drag")]
-         + ['"broken.py:f"', '"raising.py:f"', '"needs.py:f"', '"missing.py:f"', '"nosuch_module_xyz:f"',
+         + ['"broken.py:f"', '"raising.py:f"', '"exits.py:f"', '"needs.py:f"', '"missing.py:f"',
+            '"nosuch_module_xyz:f"',
             '"os.path:join"', '"math:pi"', '"code"', '":"', '"code.py:"', '":top"', '"a:b:c"', '""', "5", "[]"])
 PARAMS = ['{gamma = 1.0}', '{fraction = 0.3}', '{a = 1, b = 2}', '{must = 1}', '{a = "x"}', '{p = [1, 2]}',
           '{x = {y = 1}}', '{}', '{gamma = nan}', '{gamma = true}']
@@ -145,6 +147,7 @@ def folder():
 @example({"a": {"observable": '"code.py:two_required"'}})
 @example({"a": {"force": '"code.py:short"'}})
 @example({"a": {"callback": '"raising.py:f"', "at": "[1e-3]"}})
+@example({"a": {"observable": '"exits.py:f"'}})
 @example({"a": {"observable": '"code.py:top"', "at": "[1e308]"}})
 def test_any_hooks_table_is_loaded_or_refused_in_one_line(folder, tables):
     path = os.path.join(folder, "preset.toml")

@@ -100,6 +100,10 @@ def sweep_text(head_table: dict, families: list, extra: str) -> str:
     return "\n".join(lines) + "\n" + extra
 
 
+#: a vary table of one range of amplitudes, its num or step to fill in
+AMPLITUDES = '{{"shaking.amplitude" = {{start = 0, stop = 1, {}}}}}'
+
+
 def command(*argv) -> tuple[int, str]:
     out, err = io.StringIO(), io.StringIO()
     with contextlib.redirect_stdout(out), contextlib.redirect_stderr(err):
@@ -110,9 +114,9 @@ def command(*argv) -> tuple[int, str]:
 @fuzz_settings(suite=150)
 @given(head, families(), st.sampled_from(["", "", "", "[nosuch]\n", "family = 5\n", "[[family]]\n"]))
 @example({}, [{"name": '"a"', "base": '"base"', "seeds": "99999999999"}], "")
-@example({}, [{"name": '"a"', "base": '"base"', "vary": '{"shaking.amplitude" = {start = 0, stop = 1, num = 99999999999}}'}], "")
-@example({}, [{"name": '"a"', "base": '"base"', "vary": '{"shaking.amplitude" = {start = 0, stop = 1, step = 1e-300}}'}], "")
-@example({}, [{"name": '"a"', "base": '"base"', "vary": '{"shaking.amplitude" = {start = 0, stop = inf, step = 1}}'}], "")
+@example({}, [{"name": '"a"', "base": '"base"', "vary": AMPLITUDES.format("num = 99999999999")}], "")
+@example({}, [{"name": '"a"', "base": '"base"', "vary": AMPLITUDES.format("step = 1e-300")}], "")
+@example({}, [{"name": '"a"', "base": '"base"', "vary": AMPLITUDES.format("step = 1").replace("stop = 1", "stop = inf")}], "")
 @example({"out": "5"}, [{"name": '"a"', "base": '"base"'}], "")
 @example({}, [{"name": '"a"', "base": '"base"', "from": '{family = "a"}'}], "")
 def test_any_sweep_file_is_refused_in_one_line_or_expands_into_checked_members(head_table, families, extra):
