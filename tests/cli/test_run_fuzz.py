@@ -145,12 +145,14 @@ def run_and_check(preset, sets, out) -> int:
 
 
 def affordable(preset, sets) -> bool:
-    """Whether the run is short enough for the suite (a refused preset always is)."""
+    """Whether the run is short enough for the suite; a refused preset is (a run refuses it at
+    once), except in the long fuzz, which spends its runs on the presets the checks accept (the
+    refusals are fuzzed far more cheaply through ``taichigran info``)."""
     try:
         cfg = load_preset_with_overrides(preset, [s for s in sets if s != "--set"])
         plan = Plan.from_config(cfg)
     except InputError:
-        return True
+        return not LONG
     settle = cfg.settle.time if cfg.settle.time > 0 else cfg.settle.max_time
     return plan.shake_steps + settle / plan.dt <= MAX_STEPS and plan.n_frames <= 500 and plan.n_observables <= 5000
 
