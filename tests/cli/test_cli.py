@@ -161,8 +161,12 @@ def test_run_export_and_h5md_units(tmp_path, capsys):
 
 
 def test_blow_up_exits_3_with_one_line(tmp_path, capsys):
+    """A simulation that leaves its valid domain: gravity of 1e9 m/s^2 from a user function (the
+    checks before the run cannot see into it; a gravity.g that large is refused there, exit 2)."""
+    (tmp_path / "strong.py").write_text("import taichi as ti\n\n\n@ti.func\ndef g(t):\n"
+                                        "    return ti.Vector([0.0, 0.0, -1e9])\n")
     code, _, err = run_cli(capsys, "run", write_tiny(tmp_path), "--out", tmp_path / "r", "--quiet",
-                           "--set", "gravity.g=1e9")
+                           "--set", 'gravity.schedule="function"', "--set", 'gravity.function="strong.py:g"')
     assert code == 3
     line = err.strip().splitlines()[-1]
     assert line.startswith("taichigran: simulation failed") and "particle" in line and "step" in line
