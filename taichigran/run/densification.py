@@ -10,14 +10,40 @@ import numpy as np
 
 from ..config import PACKING_DEFINITIONS
 from ..errors import InputError
+from ..model.box import Box
 from ..model.packing import packing_fractions
+
+
+#: the widest spread of spheres, in diameters, whose packing fraction is computed without a box
+MAX_SPREAD = 1e5
 
 
 def frame_packing_fractions(position, radius, box=None) -> dict:
     """definition -> (T,) packing fractions of frames: position (T,N,3) [m], radius (N,) [m],
-    box the containers (a :class:`~taichigran.model.box.Box` of (T,3) corners, or None)."""
-    pf = packing_fractions(position, radius, box)
-    return {d: np.atleast_1d(np.asarray(getattr(pf, d), dtype=float)) for d in PACKING_DEFINITIONS}
+    box the containers (a :class:`~taichigran.model.box.Box` of (T,3) corners, or None). NaN for
+    a frame of a damaged source, which the packing fractions do not take: a position, radius or
+    corner that is not finite, a radius <= 0, a centre beyond its box by more than the box's size
+    (or, without a box, spheres spread over more than MAX_SPREAD diameters)."""
+    position, radius = np.asarray(position, dtype=np.float64), np.asarray(radius, dtype=np.float64)
+    out = {d: np.full(len(position), np.nan) for d in PACKING_DEFINITIONS}
+    if position.ndim != 3 or position.shape[2] != 3 or radius.shape != position.shape[1:2]:
+        return out
+    good = np.isfinite(position).all(axis=(1, 2)) & bool(np.all(np.isfinite(radius)) and np.all(radius > 0))
+    x = np.where(good[:, None, None], position, 0.0)
+    if box is not None:
+        lower, upper = np.atleast_2d(box.lower), np.atleast_2d(box.upper)
+        good &= np.isfinite(lower).all(axis=1) & np.isfinite(upper).all(axis=1)
+        lower, upper = np.where(good[:, None], lower, 0.0), np.where(good[:, None], upper, 1.0)
+        size = upper - lower
+        good &= ((x >= (lower - size)[:, None, :]) & (x <= (upper + size)[:, None, :])).all(axis=(1, 2))
+    elif radius.size:
+        good &= (x.max(axis=1) - x.min(axis=1)).max(axis=1) <= MAX_SPREAD * 2 * radius.mean()
+    if good.any():
+        sub = None if box is None else Box(np.atleast_2d(box.lower)[good], np.atleast_2d(box.upper)[good])
+        pf = packing_fractions(position[good], radius, sub)
+        for d in PACKING_DEFINITIONS:
+            out[d][good] = np.atleast_1d(np.asarray(getattr(pf, d), dtype=float))
+    return out
 
 
 def first_crossing(times, phis, target: float, definition: str, where: str) -> int:

@@ -2,6 +2,8 @@
 known one, the keys of each shaking kind and gravity schedule, hook tables), dotted keys, and
 ``--set`` text."""
 
+import re
+
 import pytest
 
 from taichigran.config import Gravity, Initial, Particles, Vectors
@@ -18,8 +20,8 @@ def test_values_are_coerced_to_their_key_s_type():
 
 
 @pytest.mark.parametrize("value, typ, message", [
-    (2.5, int, "particles.count must be an integer, got 2.5"),
-    (True, int, "must be an integer, got True"),
+    (2.5, int, "particles.count must be an integer (int64), got 2.5"),
+    (True, int, "must be an integer (int64), got True"),
     (True, float, "must be a number, got True"),
     ("1", float, "must be a number, got '1'"),
     (1, bool, "must be true or false, got 1"),
@@ -27,7 +29,7 @@ def test_values_are_coerced_to_their_key_s_type():
     ([1, "a"], list, "must be a list of numbers"),
 ])
 def test_a_value_of_the_wrong_type_names_the_key(value, typ, message):
-    with pytest.raises(InputError, match=message.replace("(", r"\(")):
+    with pytest.raises(InputError, match=re.escape(message)):
         coerce("particles", "count", value, typ)
 
 
