@@ -1,4 +1,4 @@
-"""The paper's figures (MODEL.md section 7) and the predicted DWS curves, from typed entries.
+"""The paper's figures (docs/model.md section 7: figures) and the predicted DWS curves, from typed entries.
 
 Every function takes the small dataclasses below (numpy arrays in SI units), draws on a headless
 figure and writes ``STEM.png`` (300 dpi) and ``STEM.pdf``; it returns the written paths.
@@ -92,7 +92,8 @@ class MSDRMSDEntry:
 @dataclass(frozen=True)
 class PhiInset:
     """phi(t) for the inset of Fig. 3, markers (marker_times [s], marker_phi) at the waiting times,
-    and a horizontal line at ``reference`` (the dense start's phi) when given."""
+    and a horizontal line at ``reference`` (the dense start's phi) when given; ``definition``: the
+    packing-fraction definition of ``phi``."""
 
     time: np.ndarray
     phi: np.ndarray
@@ -100,6 +101,7 @@ class PhiInset:
     marker_times: np.ndarray
     marker_phi: np.ndarray
     reference: float | None = None
+    definition: str = "centers"
 
 
 @dataclass(frozen=True)
@@ -142,24 +144,25 @@ DEFINITION_LABELS = {
 DEFINITION_STYLES = {"centers": "-", "surfaces": "--", "bulk": ":", "core": "-."}
 
 
-def figure_packing_fraction(groups, stem: str, experiment=None) -> list:
+def figure_packing_fraction(groups, stem: str, experiment=None, definition: str = "surfaces") -> list:
     """phi(t), mean over each ensemble with its uncertainty band.
 
-    groups: list of :class:`PhiEntry`. Panel (a): the paper's definition (centres'
-    bounding box), with the measured phi(t) (an :class:`~.experiment.ExperimentCurve`, black
-    points) when given; panel (b): every definition present for every ensemble."""
+    groups: list of :class:`PhiEntry`. Panel (a): ``definition`` (default the surfaces' bounding
+    box, the definition the paper's numbers imply; docs/reproduction.md), with the measured
+    phi(t) (an :class:`~.experiment.ExperimentCurve`, black points) when given; panel (b): every
+    definition present for every ensemble (the paper's literal centres' box among them)."""
     with style():
         fig = new_figure(DOUBLE, 2.7)
         ax_a, ax_b = fig.subplots(1, 2)
         for g in groups:
             _, color = family(g.index)
             t = np.asarray(g.time)
-            for ax, defs in ((ax_a, ("centers",)), (ax_b, tuple(DEFINITION_STYLES))):
+            for ax, defs in ((ax_a, (definition,)), (ax_b, tuple(DEFINITION_STYLES))):
                 for d in defs:
                     m = g.mean.get(d)
                     if m is None or not np.any(np.isfinite(m)):
                         continue
-                    label = g.label if (ax is ax_a or d == "centers") else None
+                    label = g.label if (ax is ax_a or d == definition) else None
                     if ax is ax_a and g.n_runs > 1:
                         label = f"{g.label} ({g.n_runs} runs)"
                     ax.plot(t, m, color=color, ls=DEFINITION_STYLES[d], label=label)
@@ -169,12 +172,12 @@ def figure_packing_fraction(groups, stem: str, experiment=None) -> list:
         for ax in (ax_a, ax_b):
             ax.set_xlabel(r"shaking time $t$ [s]")
             ax.set_ylabel(r"packing fraction $\phi$")
-        ax_a.set_title("(a) centres' bounding box (paper)", loc="left")
+        ax_a.set_title(f"(a) {DEFINITION_LABELS[definition]}", loc="left")
         ax_b.set_title("(b) all definitions", loc="left")
         if experiment is not None:
             _experiment_points(ax_a, experiment)
         legend(ax_a, loc="lower right")
-        if not ax_a.lines:  # e.g. a one-layer bed: the centres' box has no volume
+        if not ax_a.lines:  # e.g. a one-layer bed: the box has no volume
             ax_a.text(0.5, 0.5, "undefined (see summary.json)", transform=ax_a.transAxes, ha="center", color="0.4")
         from matplotlib.lines import Line2D
 
@@ -309,15 +312,17 @@ def figure_msd_rmsd(entries, stem: str, inset=None, experiment=None) -> list:
             if refs:
                 ins.axhline(refs[0], color="0.5", lw=0.7)
             ins.set_xlabel(r"$t$ [s]", fontsize=6, labelpad=1)
-            ins.set_ylabel(r"$\phi$", fontsize=6, labelpad=1)
+            ins.set_ylabel(rf"$\phi_\mathrm{{{inset[0].definition}}}$", fontsize=6, labelpad=1)
             ins.tick_params(labelsize=5.5)
             ins.minorticks_off()
         return save(fig, stem)
 
 
 # ---- Fig. 4: MSD at a fixed lag and the exponent against phi ---------------------------------------
-def figure_parameter(points, stem: str, lag: float, window_label: str, lindemann: float | None) -> list:
-    """(a) MSD at ``lag`` against phi(t_w), (b) the power-law exponent against phi(t_w).
+def figure_parameter(points, stem: str, lag: float, window_label: str, lindemann: float | None,
+                     phi_definition: str = "centers") -> list:
+    """(a) MSD at ``lag`` against phi(t_w), (b) the power-law exponent against phi(t_w), phi in
+    ``phi_definition`` (:mod:`taichigran.analysis.packing`).
 
     points: list of :class:`ParameterPoint`. Circles frictionless, diamonds frictional; colour by Gamma; thin grey
     lines join an ensemble's points in t_w order; the Lindemann line in (a)."""
@@ -352,7 +357,7 @@ def figure_parameter(points, stem: str, lag: float, window_label: str, lindemann
         ax_a.set_ylabel(rf"MSD($\Delta t$ = {lag:.3g} s) [m$^2$]")
         ax_b.set_ylabel(r"exponent $\alpha$")
         ax_b.axhline(1.0, color="0.6", lw=0.6)
-        ax_b.set_xlabel(r"packing fraction $\phi(t_w)$")
+        ax_b.set_xlabel(rf"packing fraction $\phi_\mathrm{{{phi_definition}}}(t_w)$")
         ax_a.set_title("(a)", loc="left")
         ax_b.set_title("(b)", loc="left")
         ax_b.text(0.02, 0.96, window_label, transform=ax_b.transAxes, va="top", ha="left", fontsize=6.5,

@@ -88,7 +88,7 @@ def _timed(step, steps: int, stop) -> tuple[int, float]:
 
 
 def _taichigran_run(spec: dict, conn, stop) -> dict:
-    from ..bench import bench_config
+    from .speed import bench_config
     from ..engine.simulation import Simulation
 
     pk = spec["packing"]
@@ -211,7 +211,7 @@ def measure(packing: dict, xmu: float, steps: int, warmup: int, rounds: int, lam
     "rounds", "rows"}: one row per case with its runs' rates [steps/s] (``rates``, summed over the
     rounds), ``together`` (their sum), ``round_together`` (per round) and ``changes`` (the
     worker-count changes of its taichigran runs)."""
-    from ..bench import bench_config
+    from .speed import bench_config
 
     n = len(packing["radius"])
     box = packing["box"]

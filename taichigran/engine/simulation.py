@@ -9,7 +9,7 @@ number of workers, and identical results:
 
 * on the CPU, :mod:`~taichigran.engine.cpu_schedule`: one kernel launch for all n steps, on
   ``workers`` threads;
-* on a GPU (and on the CPU while ``force_hooks`` are set), :mod:`~taichigran.engine.gpu_schedule`:
+* on a GPU (and on the CPU while ``force_hooks`` are set), :mod:`~taichigran.engine.per_step_schedule`:
   two kernel launches per step.
 
 The preparation (insert, settle, start shaking) is :mod:`~taichigran.engine.protocol`; the
@@ -27,13 +27,17 @@ User code enters the step in four ways:
   (typically launching a Taichi kernel on ``sim.state``, whose row k holds particle
   ``sim.particle_ids[k]``) run after every force evaluation (each step, and the setup
   evaluation at the start of a run), before the next kick; while any is set the CPU runs the
-  per-step schedule (two launches per step, plus the hooks');
+  per-step schedule (two launches per step, plus the hooks'). Both ways exist because they
+  reach different code: an ``ExtraForce`` is a function of one particle's own state, compiled
+  into the step (no launch, no Python); a hook is Python between the force evaluation and the
+  kick, free to launch its own kernels over all particles, for a force one particle's state
+  does not determine (one that needs a sum over the bed, a field another code fills), at the
+  cost of the per-step schedule. This is the one place that says so;
 * ``motion=``: the container motion, a :class:`~taichigran.engine.container.ContainerMotion`
   (default: the one of cfg.shaking, :mod:`~taichigran.engine.motions`);
 * ``gravity=``: a :class:`~taichigran.engine.gravity.GravitySchedule` (default: cfg.gravity's).
 """
 
-import math
 import os
 import time
 import warnings
@@ -42,10 +46,11 @@ import numpy as np
 import taichi as ti
 
 from ..config import Config
-from ..errors import InputError, SimulationError
+from ..errors import InputError, SimulationError, first_line
 from ..model import insertion, stability
-from ..model.sizing import list_capacity
+from ..model.sizing import cell_grid, check_cell_grid, check_list_slots, list_capacity
 from ..model.shaking import KIND_KEYS
+from ..model.spheres import sphere_mass
 from . import checkpoint, neighbors, pool, protocol
 from .container import ContainerMotion
 from .contacts import ContactLaw
@@ -57,6 +62,10 @@ from .motions import BUILT_IN, kind_parameters, load_motion
 from .ordering import ParticleOrder, ReorderPolicy, engine_order
 from .runtime import NO_ENGINE_BACKENDS, init_taichi
 from .worker_count import WorkerCount
+
+
+#: the most steps of one kernel launch (the schedules take the step count as an int32)
+MAX_LAUNCH_STEPS = 2**31 - 1
 
 
 class Simulation:
@@ -85,7 +94,9 @@ class Simulation:
     the shaking clock); ``shaking`` (the clock runs); ``device`` (the Taichi settings);
     ``reordering`` (True: keep the rows in spatial order, :mod:`~taichigran.engine.ordering`,
     when ``reorder_policy`` applies; False: leave them in the order they are, e.g. as a state
-    was set, for comparison); ``reorder_policy`` (an :class:`~taichigran.engine.ordering.ReorderPolicy`).
+    was set, for comparison); ``reorder_policy`` (an :class:`~taichigran.engine.ordering.ReorderPolicy`);
+    ``rng`` (the numpy generator seeded by run.seed: the sizes, then the insertion; its state is
+    part of a checkpoint).
     """
 
     def __init__(self, cfg: Config, motion: ContainerMotion | None = None, gravity: GravitySchedule | None = None,
@@ -104,9 +115,9 @@ class Simulation:
         self.cfg = cfg
         self.n = cfg.particles.count
         self.dt = cfg.run.dt
-        self._rng = np.random.default_rng(cfg.run.seed)  # the sizes, then the insertion
-        radii = insertion.draw_radii(cfg, self._rng)
-        masses = cfg.particles.density * 4.0 / 3.0 * math.pi * radii**3
+        self.rng = np.random.default_rng(cfg.run.seed)  # the sizes, then the insertion
+        radii = insertion.draw_radii(cfg, self.rng)
+        masses = sphere_mass(radii, cfg.particles.density)
         stability.check_time_step(cfg, m_min=float(masses.min()))
         self.device = init_taichi(cfg.run.arch, cfg.run.threads)
         if self.device["backend"] in NO_ENGINE_BACKENDS:
@@ -138,12 +149,11 @@ class Simulation:
             axis, peak = motion.cls.axis, cfg.shaking.law().peak_offset()
         else:
             axis, peak = motion.axis, motion.peak_offset()
-        margins = [0.0, 0.0, 0.0]  # the grid reaches past the walls the container moves
-        margins[axis] = 2 * peak + cutoff
-        lo = tuple(0.0 - m for m in margins)
-        top = max(self.lid_height, float(self.box[2]))
-        hi = (float(self.box[0]) + margins[0], float(self.box[1]) + margins[1], top + margins[2])
+        # the grid reaches past the walls the container moves; its fields must be indexable
+        lo, hi, dims = cell_grid(self.box, self.lid_height, axis, peak, cutoff)
+        check_cell_grid(dims, cutoff, peak, cfg.box.size)
         capacity = list_capacity(r_min, r_max, skin)
+        check_list_slots(self.n, capacity)
         grid = dict(lo=lo, hi=hi, cutoff=cutoff, skin=skin, capacity=capacity,
                     primary=neighbors.primary_slots(self.n, capacity))
         self._engine = pool.acquire(self.n, tuple(self.box), grid, motion, gravity, extra_forces)
@@ -207,9 +217,8 @@ class Simulation:
         except InputError:
             raise
         except Exception as exc:  # Taichi's compile errors: one line naming the schedule
-            first = str(exc).strip().splitlines()[0] if str(exc).strip() else type(exc).__name__
             raise InputError(f"gravity schedule {type(self.gravity).__name__}: g(t) does not compile "
-                             f"as a @ti.func returning a vec3 ({first})") from None
+                             f"as a @ti.func returning a vec3 ({first_line(exc)})") from None
         if g0.shape != (3,) or not np.all(np.isfinite(g0)):
             raise InputError(f"gravity schedule {type(self.gravity).__name__}: g(0) = {g0} is not a finite 3-vector")
 
@@ -220,14 +229,14 @@ class Simulation:
 
     # ------------------------------------------------------------------ parameters
     def _set_parameters(self) -> None:
-        c, w = self.cfg.contact, self.cfg.wall
-        damp = 1.0 if c.dampflag else 0.0
-        self._ops.prm[None] = ForceParameters(
-            pair=ContactLaw(kn=c.kn, kt=c.kt, gamma_n=c.gamma_n, gamma_t=c.gamma_t * damp, xmu=c.xmu),
-            wall=ContactLaw(kn=w.kn, kt=w.kt, gamma_n=w.gamma_n, gamma_t=w.gamma_t * damp, xmu=w.xmu),
+        pair, wall = self.cfg.contact, self.cfg.wall
+        damp = 1.0 if pair.dampflag else 0.0
+        self._ops.laws[None] = ForceParameters(
+            pair=ContactLaw(kn=pair.kn, kt=pair.kt, gamma_n=pair.gamma_n, gamma_t=pair.gamma_t * damp, xmu=pair.xmu),
+            wall=ContactLaw(kn=wall.kn, kt=wall.kt, gamma_n=wall.gamma_n, gamma_t=wall.gamma_t * damp, xmu=wall.xmu),
         )
-        self._pair_tangential = c.xmu > 0
-        self._wall_tangential = w.xmu > 0
+        self._pair_tangential = pair.xmu > 0
+        self._wall_tangential = wall.xmu > 0
 
     def set_shaking(self, amplitude=None, frequency=None, phase=None, **parameters) -> None:
         """Change the container motion live: amplitude [m], frequency [Hz], phase [rad], or another
@@ -288,8 +297,9 @@ class Simulation:
         """Protocol step 3 (:func:`taichigran.engine.protocol.start_shaking`)."""
         protocol.start_shaking(self)
 
-    def _start_shaking_clock(self, lid_height: float) -> None:
-        """Put the lid at lid_height [m] and start the shaking clock at t = 0; the next step
+    def start_shaking_clock(self, lid_height: float) -> None:
+        """The clock part of protocol step 3 (:meth:`start_shaking` checks the bed first): put the
+        lid at lid_height [m] and start the shaking clock at t = 0; the next step
         begins with a setup force evaluation (as LAMMPS: forces at t = 0, histories not advanced)."""
         self.lid_height = lid_height
         self._ops.lid_height[None] = lid_height
@@ -301,11 +311,13 @@ class Simulation:
 
     # ------------------------------------------------------------------ stepping
     def step(self, n: int = 1) -> None:
-        """Advance n velocity-Verlet steps (split at the step counts where the order is checked)."""
+        """Advance n velocity-Verlet steps (split at the step counts where the order is checked,
+        and into launches of at most MAX_LAUNCH_STEPS)."""
         n = int(n)
         every = self.reorder_policy.check_steps
         while n > 0:
             k = min(n, every - self.step_count % every) if self._keeps_order() else n
+            k = min(k, MAX_LAUNCH_STEPS)
             self._advance(k)
             n -= k
             if self._keeps_order() and self.step_count % every == 0:
@@ -314,14 +326,15 @@ class Simulation:
     def _advance(self, n: int) -> None:
         e = self._engine
         self._ops.shaking_steps[None] = self.shaking_steps
-        pt, wt = self._pair_tangential, self._wall_tangential
-        if not self._forces_valid:
-            e.per_step_schedule.forces(0, 0, pt, wt)
+        tangential = dict(pair_tangential=self._pair_tangential, wall_tangential=self._wall_tangential)
+        if not self._forces_valid:  # the setup evaluation: as LAMMPS' setup, the histories not advanced
+            e.per_step_schedule.forces(update_history=0, advance=0, **tangential)
             for hook in self.force_hooks:
                 hook(self)
             self._forces_valid = True
         if self.workers and not self.force_hooks:
             self.workers = min(int(self.workers), MAX_WORKERS)
+            pt, wt = tangential.values()
             done = 0
             while done < n:  # launches of the worker_count's size and count: any split gives the same bits
                 workers = self.worker_count.workers(self.workers)
@@ -339,7 +352,7 @@ class Simulation:
                 self.worker_count.launched(workers, k, time.perf_counter() - t0, self.step_count + done,
                                            measured=compiled)
         else:
-            e.per_step_schedule.run(n, pt, wt, self.force_hooks, self)
+            e.per_step_schedule.run(n, hooks=self.force_hooks, sim=self, **tangential)
         self.step_count += n
         if self.shaking:
             self.shaking_steps += n
@@ -416,7 +429,7 @@ class Simulation:
             if np.any(given["radius"] <= 0):
                 raise InputError("set_state: radii must be positive")
             if "mass" not in given:
-                given["mass"] = self.cfg.particles.density * 4.0 / 3.0 * math.pi * given["radius"] ** 3
+                given["mass"] = sphere_mass(given["radius"], self.cfg.particles.density)
         if "mass" in given:
             if np.any(given["mass"] <= 0):
                 raise InputError("set_state: masses must be positive")

@@ -5,7 +5,7 @@ each waiting time) and from stored frames by :mod:`taichigran.analysis.msd`; bot
 :class:`MSDResults`, which is also what :meth:`taichigran.io.h5md.TrajectoryReader.msd` reads back.
 
 For particle i with radius r_i (d = 2 r_i), between a reference time t_w and t_w + dt
-(MODEL.md section 6), all [m^2]:
+(docs/model.md section 6: observables), all [m^2]:
 
 - ``translational``           |x_i(t_w+dt) - x_i(t_w)|^2
 - ``translational_container`` the same with the container offset w(t) subtracted from z
@@ -23,6 +23,7 @@ time origins at once.
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -40,9 +41,17 @@ def log_spaced_lags(n_max: int, per_decade: int, spacing: str = "decades") -> np
 
     spacing ``"decades"`` (the on-the-fly grid): the points round(10^(k/per_decade)), a lattice that
     runs of any length share, plus ``n_max`` itself; ``"span"`` (the frame-based grid):
-    ceil(per_decade log10 n_max) + 1 points evenly spread in log from 1 to ``n_max``."""
+    ceil(per_decade log10 n_max) + 1 points evenly spread in log from 1 to ``n_max``.
+
+    A grid whose points lie closer than half a lag apart everywhere holds every lag 1..``n_max``:
+    it is returned as such, without the points (``per_decade`` at least 2 ln(10) ``n_max``, or
+    2 ln(n_max) ``n_max`` points for ``"span"``), so that no grid costs more than its lags."""
     if n_max < 1:
         return np.zeros(0, dtype=np.int64)
+    every_lag = (per_decade >= 2 * math.log(10) * n_max if spacing == "decades"
+                 else math.log10(n_max) * per_decade >= 2 * math.log(n_max) * n_max + 1)
+    if every_lag and spacing in ("decades", "span"):
+        return np.arange(1, n_max + 1, dtype=np.int64)
     if spacing == "decades":
         k = np.arange(0, int(np.floor(np.log10(n_max) * per_decade)) + 1)
         lags = np.unique(np.rint(10.0 ** (k / per_decade)).astype(np.int64))
@@ -110,15 +119,15 @@ def squared_displacements(ref: dict, state: dict, radius, body_point_radius: flo
     big_r = radius if body_point_radius <= 0 else body_point_radius
     return {
         "translational": translational_sq(ref["position"], state["position"]),
-        "translational_container": container_frame(ref, state),
+        "translational_container": translational_container_sq(ref, state),
         "rotational": rotational_sq(radius, ref["omega_abs_integral"], state["omega_abs_integral"]),
         "rotational_vector": rotational_vector_sq(radius, ref["omega_integral"], state["omega_integral"]),
         "body_point": body_point_sq(big_r, ref["orientation"], state["orientation"]),
     }
 
 
-def container_frame(ref: dict, state: dict) -> np.ndarray:
-    """:func:`container_frame_sq` between two states: with the displacement vectors
+def translational_container_sq(ref: dict, state: dict) -> np.ndarray:
+    """The ``translational_container`` quantity, :func:`container_frame_sq` between two states: with the displacement vectors
     ``container_offset_vector`` (3,) [m] where both hold one, else the z offsets ``container_offset``."""
     if "container_offset_vector" in ref and "container_offset_vector" in state:
         return container_frame_sq(ref["position"], state["position"], ref["container_offset_vector"],

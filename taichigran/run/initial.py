@@ -4,7 +4,7 @@ The source is a run directory (its ``trajectory.h5``), a trajectory file, a chec
 a LAMMPS data or dump file (:mod:`taichigran.run.initial_lammps`).
 ``initial.at_packing_fraction`` > 0 picks the frame reached by densification: the first stored
 frame after shaking started (shaking time t >= 0) at which the packing fraction, in the definition
-``initial.packing_definition`` (computed from the stored positions, :mod:`taichigran.analysis.packing`),
+``initial.packing_definition`` (computed from the stored positions, :mod:`taichigran.model.packing`),
 crosses the threshold from below (:func:`first_crossing`); with ``initial.at_packing_fraction_rise``
 the threshold is the first shaking frame's packing fraction plus that rise (a trajectory only). A source whose first shaking frame is
 already at or above the threshold (a settled bed that reads dense: nothing was densified), or that
@@ -29,9 +29,12 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from ..config import PACKING_DEFINITIONS, Config
-from ..errors import InputError
+from ..config import Config
+from ..errors import InputError, first_line
 from ..model import shaking
+from ..model.packing import report_text, undefined_reason
+from .densification import first_crossing, frame_packing_fractions
+from ..model.stability import diameter_range
 
 
 #: the record of the chosen source state, in the new run directory
@@ -56,40 +59,6 @@ class InitialState:
     record: dict = field(default_factory=dict)
 
 
-def frame_packing_fractions(position, radius, box=None) -> dict:
-    """definition -> (T,) packing fractions of frames: position (T,N,3) [m], radius (N,) [m],
-    box the containers (a :class:`~taichigran.model.box.Box` of (T,3) corners, or None)."""
-    from ..analysis.packing import PackingFraction
-
-    pf = PackingFraction().compute(position, radius, box)
-    return {d: np.atleast_1d(np.asarray(getattr(pf, d), dtype=float)) for d in PACKING_DEFINITIONS}
-
-
-def first_crossing(times, phis, target: float, definition: str, where: str) -> int:
-    """Index of the first frame after shaking started (times >= 0) whose packing fraction
-    ``phis`` (T,) reaches ``target`` from below. InputError when the first shaking frame is
-    already at or above it (not a state reached by densification), when it is never reached,
-    or when no frame is of the shaking."""
-    times, phis = np.asarray(times, float), np.asarray(phis, float)
-    shaking = np.nonzero(times >= 0)[0]
-    if shaking.size == 0:
-        raise InputError(f"initial.from = {where} holds no frame of the shaking (t >= 0)")
-    s = int(shaking[0])
-    if phis[s] >= target:
-        raise InputError(
-            f"initial.from = {where} starts at packing fraction {phis[s]:.4f} ({definition}) at t = {times[s]:.4g} s, "
-            f"at or above initial.at_packing_fraction = {target:g}: that is no state reached by densification "
-            f"(choose a higher threshold or another initial.packing_definition)")
-    later = shaking[shaking > s]
-    hits = later[phis[later] >= target]
-    if hits.size == 0:
-        best = int(shaking[np.nanargmax(phis[shaking])])
-        raise InputError(
-            f"initial.from = {where} never reaches packing fraction {target:g} ({definition}) during shaking "
-            f"(from {phis[s]:.4f}, highest {phis[best]:.4f} at t = {times[best]:.4g} s)")
-    return int(hits[0])
-
-
 def resolve_source(path: str) -> tuple[str, str]:
     """(kind, file) of an ``initial.from`` path: kind is "trajectory", "checkpoint", or
     "lammps-data" / "lammps-dump" (see :mod:`taichigran.run.initial_lammps`)."""
@@ -104,20 +73,26 @@ def resolve_source(path: str) -> tuple[str, str]:
         raise InputError(f"initial.from = {path}: the folder holds neither trajectory.h5 nor checkpoint.h5")
     if not os.path.exists(path):
         raise InputError(f"initial.from = {path}: no such run directory or file")
+    if os.path.getsize(path) == 0:
+        raise InputError(f"initial.from = {path} is an empty file")
     from .initial_lammps import lammps_kind
 
     kind = lammps_kind(path)
     if kind is not None:
         return kind, path
+    import h5py
+
+    if not h5py.is_hdf5(path):
+        raise InputError(f"initial.from = {path} is not a readable HDF5 file (no HDF5 signature: a trajectory or "
+                         "checkpoint corrupt or truncated, or another kind of file) nor a LAMMPS data or dump file")
     try:
         with open_readonly(path) as f:
             if "h5md" in f:
                 return "trajectory", path
             if "engine" in f and "state" in f:
                 return "checkpoint", path
-    except OSError as exc:
-        first = str(exc).strip().splitlines()[0] if str(exc).strip() else type(exc).__name__
-        raise InputError(f"initial.from = {path} is not a readable HDF5 file, corrupt or truncated ({first})") from None
+    except (OSError, RuntimeError, KeyError, ValueError) as exc:  # h5py's errors of a damaged file
+        raise InputError(f"initial.from = {path} is not a readable HDF5 file, corrupt or truncated ({first_line(exc)})") from None
     raise InputError(f"initial.from = {path} is neither a taichigran trajectory nor a checkpoint "
                      f"(nor a LAMMPS data or dump file)")
 
@@ -127,7 +102,15 @@ def load_initial_state(cfg: Config, motion=None) -> InitialState:
     (``motion``: its :class:`~taichigran.engine.container.ContainerMotion`; default the
     sinusoid of cfg.shaking). InputError for an unreadable source, a threshold not crossed by
     densification (:func:`first_crossing`), a single state with a threshold, a particle count
-    that differs from particles.count, or particles outside the new box."""
+    that differs from particles.count, values the engine cannot take (not finite, a zero
+    orientation, radii outside cfg's size distribution), or particles outside the new box. The
+    packing fractions of a damaged source's frames are computed without numpy's warnings (the
+    state chosen is checked)."""
+    with np.errstate(all="ignore"):
+        return _load_initial_state(cfg, motion)
+
+
+def _load_initial_state(cfg: Config, motion) -> InitialState:
     kind, path = resolve_source(cfg.initial.source)
     target, rise = cfg.initial.at_packing_fraction, cfg.initial.at_packing_fraction_rise
     definition = cfg.initial.packing_definition
@@ -186,12 +169,15 @@ def load_initial_state(cfg: Config, motion=None) -> InitialState:
 
         state, w_src, wv_src, t_src, all_phi, frame, where = load_lammps_source(path, kind, cfg)
         record.update(frame=frame, step=None, time=float(t_src))
-    record["packing_fraction"] = {d: _finite(v[0]) for d, v in all_phi.items()}
+    first = {d: float(v[0]) for d, v in all_phi.items()}  # null where undefined (NaN, or above 1)
+    record["packing_fraction"] = {d: None if undefined_reason(d, v, first.get("surfaces")) else v
+                                  for d, v in first.items()}
     phi = float(all_phi[definition][0])
 
     n = len(state["radius"])
     if n != cfg.particles.count:
         raise InputError(f"initial.from has {n} particles but particles.count = {cfg.particles.count}")
+    _check_values(path, state, cfg)
     pos = np.array(state["position"], dtype=np.float64)
     vel = np.array(state["velocity"], dtype=np.float64)
     pos -= _as_vector(w_src)
@@ -210,13 +196,35 @@ def load_initial_state(cfg: Config, motion=None) -> InitialState:
             f"initial.from: particle {i} at {pos[i].tolist()} m lies outside box.size {cfg.box.size} "
             f"({outside.size} particles outside)"
         )
-    phis_text = ", ".join(f"{d} {v:.4f}" if v is not None else f"{d} undefined" for d, v in record["packing_fraction"].items())
+    phis_text = report_text(first)
     return InitialState(
         position=pos, velocity=vel, angular_velocity=np.array(state["angular_velocity"], dtype=np.float64),
         orientation=np.array(state["orientation"], dtype=np.float64), radius=np.array(state["radius"], dtype=np.float64),
         description=f"{where}, packing fraction {phis_text}", source_time=float(t_src), packing_fraction=phi,
         record=record,
     )
+
+
+def _check_values(path, state: dict, cfg: Config) -> None:
+    """InputError naming the first particle of ``state`` the engine cannot take: a value that is not
+    finite, an orientation of zero length, or a radius outside the range of cfg's size
+    distribution (the neighbour grid and list are sized for that range)."""
+    for name in ("position", "velocity", "angular_velocity", "orientation", "radius"):
+        a = np.asarray(state[name], dtype=np.float64)
+        bad = np.nonzero(~np.isfinite(a.reshape(len(a), -1)).all(axis=1))[0]
+        if bad.size:
+            raise InputError(f"initial.from = {path}: particle {int(bad[0])} has a {name} that is not finite "
+                             f"({bad.size} particles)")
+    q = np.linalg.norm(np.asarray(state["orientation"], dtype=np.float64), axis=1)
+    if np.any(q == 0):
+        raise InputError(f"initial.from = {path}: particle {int(np.argmin(q))} has an orientation of zero length")
+    r = np.asarray(state["radius"], dtype=np.float64)
+    lo, hi = (0.5 * d for d in diameter_range(cfg))
+    bad = np.nonzero((r < lo * (1 - 1e-9)) | (r > hi * (1 + 1e-9)))[0]
+    if bad.size:
+        raise InputError(f"initial.from = {path}: particle {int(bad[0])} has radius {r[bad[0]]:g} m, outside "
+                         f"{lo:g}-{hi:g} m, the radii of particles.diameter = {cfg.particles.diameter:g} m and its "
+                         f"polydispersity ({bad.size} particles)")
 
 
 def _finite(x):

@@ -35,7 +35,6 @@ from __future__ import annotations
 
 import contextlib
 import json
-import math
 import os
 import signal
 import threading
@@ -45,13 +44,14 @@ from dataclasses import dataclass
 import numpy as np
 
 from .. import __version__
-from ..analysis.packing import UNDEFINED_REASONS
+from ..model.packing import REPORT_ORDER, report_text
 from ..config import Config, config_from_toml
 from ..errors import ExitCode, InputError, SimulationError, WriteError
 from .directory import RunDirectoryLock, check_output_dir, load_run_config, prepare_output_dir, record_code
 from .plan import Plan, record_throughput
 from .operations import HookError, RecordObservable, RunCallback
-from .progress import COMPILING, Progress, RunLog
+from ..ui import COMPILING, Progress
+from .log import RunLog
 from .user_code import UserCode
 from ..model.shaking import describe as describe_motion
 
@@ -121,7 +121,10 @@ class Run:
         if cfg.initial.source:
             cfg = cfg.replace({"initial.from": os.path.abspath(os.path.expanduser(cfg.initial.source))})
         plan = Plan.from_config(cfg)
+        plan.check_memory()
         stability.check_time_step(cfg)
+        if not cfg.initial.source:
+            stability.check_time_step(cfg.settling_config())  # settle.xmu / settle.wall_xmu
         from ..engine.simulation import Simulation
         from ..scripting.hooks import load_hooks
 
@@ -381,22 +384,7 @@ class Run:
                      "(quicker to start, each step slower)")
         self.log(f"output: {self.directory}")
         if self._initial is None:
-            self.progress.start("insert", total=None)
-            t0 = time.monotonic()
-            protocol.insert_particles(sim)
-            self.log(f"insert: {sim.n} particles placed in {time.monotonic() - t0:.2f} s")
-            if self._signal is not None:
-                raise KeyboardInterrupt
-            self.progress.start("settle", total=cfg.settle.max_time, note=COMPILING)
-            t0 = time.monotonic()
-
-            def on_settle(t, ke):
-                self.progress.update(t, t)
-                if self._signal is not None:
-                    raise KeyboardInterrupt  # no consistent state to checkpoint before shaking
-
-            t_settle = protocol.settle(sim, progress=on_settle)
-            self.log(f"settle: at rest after {t_settle:.4g} s simulated ({time.monotonic() - t0:.1f} s wall)")
+            self._prepare()
         else:
             s = self._initial
             sim.set_state(position=s.position, velocity=s.velocity, angular_velocity=s.angular_velocity,
@@ -413,6 +401,52 @@ class Run:
         self._build_operations(radius)
         self._events(0)
         self._checkpoint()
+
+    def _prepare(self) -> None:
+        """Insert and settle (docs/model.md, "Protocol"): in the run's Simulation, or, when
+        settle.xmu / settle.wall_xmu change the friction, in a Simulation of the settling config
+        whose final state (positions, velocities, spins, orientations) the run's one takes over."""
+        from ..engine import protocol
+        from ..engine.simulation import Simulation
+
+        cfg, sim = self.cfg, self.sim
+        settling = cfg.settling_config()
+        other = settling is not cfg
+        if other:
+            self.log(f"settle: with xmu = {settling.contact.xmu:g} / wall {settling.wall.xmu:g} (settle.xmu, "
+                     f"settle.wall_xmu), then shaking with xmu = {cfg.contact.xmu:g} / wall {cfg.wall.xmu:g}")
+            sim = Simulation(settling, extra_forces=self.user_code.hooks.extra_forces())
+        try:
+            self.progress.start("insert", total=None)
+            t0 = time.monotonic()
+            protocol.insert_particles(sim)
+            how = "in the whole box, overlaps relaxed" if cfg.settle.placement == "overlapping" else "without overlap"
+            self.log(f"insert: {sim.n} particles placed {how} in {time.monotonic() - t0:.2f} s")
+            if self._signal is not None:
+                raise KeyboardInterrupt
+            self.progress.start("settle", total=cfg.settle.time or cfg.settle.max_time, note=COMPILING)
+            t0 = time.monotonic()
+
+            def on_settle(t, ke):
+                self.progress.update(t, t)
+                if self._signal is not None:
+                    raise KeyboardInterrupt  # no consistent state to checkpoint before shaking
+
+            t_settle = protocol.settle(sim, progress=on_settle)
+            ke = protocol.kinetic_energy_ratio(sim)
+            if cfg.settle.time > 0:
+                self.log(f"settle: shaking starts after settle.time = {t_settle:.4g} s simulated, kinetic energy "
+                         f"{ke:.3g} m g d per particle ({time.monotonic() - t0:.1f} s wall)")
+            else:
+                self.log(f"settle: at rest after {t_settle:.4g} s simulated, kinetic energy {ke:.3g} m g d per "
+                         f"particle ({time.monotonic() - t0:.1f} s wall)")
+            if other:
+                s = sim.get_state()
+                self.sim.set_state(position=s["position"], velocity=s["velocity"], angular_velocity=s["angular_velocity"],
+                                   radius=s["radius"], orientation=s["orientation"])
+        finally:
+            if other:
+                sim.close()
 
     def _msd_layout(self, radius) -> dict:
         from .msd import MSDAccumulator
@@ -472,7 +506,7 @@ class Run:
                 return self._finish_early(step, started, t_phase, step_phase)
             now = time.monotonic()
             rate = (step - step_phase) / max(now - t_phase, 1e-9)
-            phi = self._observables_op.latest.get("packing_fraction_centers") if self._observables_op else None
+            phi = self._observables_op.latest.get("packing_fraction_core") if self._observables_op else None
             self.progress.update(step, sim.shaking_time, rate=rate, phi=phi)
             if step >= end:
                 break
@@ -488,10 +522,10 @@ class Run:
         msg = f"done: {plan.shake_steps} shaking steps ({self.cfg.shaking.duration:g} s simulated)"
         if step > step_phase:
             msg += f", {(step - step_phase) / max(wall, 1e-9):,.0f} steps/s"
-        if self._observables_op and self._observables_op.latest:
-            phi = self._observables_op.latest["packing_fraction_centers"]
-            msg += f", final packing fraction {phi:.4f}" if math.isfinite(phi) else \
-                f", final packing fraction undefined: {UNDEFINED_REASONS['centers']}"
+        if self._observables_op and self._observables_op.latest:  # every definition, named, the box-independent first
+            latest = self._observables_op.latest
+            msg += "; final packing fraction: " + report_text(
+                {d: latest[f"packing_fraction_{d}"] for d in REPORT_ORDER if f"packing_fraction_{d}" in latest})
         self.log(msg)
         return RunResult("done", self.directory, step, msg)
 

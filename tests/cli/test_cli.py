@@ -14,7 +14,7 @@ import pytest
 from taichigran.cli import main
 from taichigran.io.h5md import TrajectoryReader, open_readonly
 
-from support.tiny_run import TINY, write_tiny
+from support.tiny_run import write_tiny
 
 
 def snapshot(folder):
@@ -106,7 +106,7 @@ def test_unwritable_output_dir(tmp_path, capsys):
 def test_corrupt_files_in_resume_export_and_initial_from(tmp_path, capsys, old_run):
     run_dir = tmp_path / "broken"
     run_dir.mkdir()
-    (run_dir / "config.toml").write_text(TINY.format(duration=1e-3, checkpoint_every=0))
+    write_tiny(run_dir, duration=1e-3, name="config.toml")
     (run_dir / "checkpoint.h5").write_bytes(b"\x89HDF\r\n\x1a\n" + b"\0" * 64)  # truncated HDF5
     (run_dir / "trajectory.h5").write_bytes(b"garbage")
     code, _, err = run_cli(capsys, "resume", run_dir)
@@ -161,8 +161,12 @@ def test_run_export_and_h5md_units(tmp_path, capsys):
 
 
 def test_blow_up_exits_3_with_one_line(tmp_path, capsys):
+    """A simulation that leaves its valid domain: gravity of 1e9 m/s^2 from a user function (the
+    checks before the run cannot see into it; a gravity.g that large is refused there, exit 2)."""
+    (tmp_path / "strong.py").write_text("import taichi as ti\n\n\n@ti.func\ndef g(t):\n"
+                                        "    return ti.Vector([0.0, 0.0, -1e9])\n")
     code, _, err = run_cli(capsys, "run", write_tiny(tmp_path), "--out", tmp_path / "r", "--quiet",
-                           "--set", "gravity.g=1e9")
+                           "--set", 'gravity.schedule="function"', "--set", 'gravity.function="strong.py:g"')
     assert code == 3
     line = err.strip().splitlines()[-1]
     assert line.startswith("taichigran: simulation failed") and "particle" in line and "step" in line
@@ -172,7 +176,7 @@ def test_blow_up_exits_3_with_one_line(tmp_path, capsys):
 
 def test_presets_and_info(capsys):
     from taichigran.config import presets_dir
-    from taichigran.sweep.spec import is_sweep_file
+    from taichigran.config import is_sweep_file
 
     code, out, _ = run_cli(capsys, "presets")
     assert code == 0
@@ -264,11 +268,11 @@ def test_interrupt_or_kill_then_resume_matches_uninterrupted(tmp_path, capsys, s
 
 def test_presets_when_every_preset_is_invalid(tmp_path, capsys, monkeypatch):
     """Each invalid preset gets a row saying why; no footer about estimates (there are none)."""
-    import taichigran.config
+    import taichigran.config.presets
 
     (tmp_path / "broken.toml").write_text("[particles\n")
     (tmp_path / "unstable.toml").write_text("[run]\ndt = 1.0\n")
-    monkeypatch.setattr(taichigran.config, "presets_dir", lambda: str(tmp_path))
+    monkeypatch.setattr(taichigran.config.presets, "presets_dir", lambda: str(tmp_path))
     code, out, err = run_cli(capsys, "presets")
     assert code == 0, err
     assert "broken" in out and "unstable" in out and out.count("(invalid:") == 2

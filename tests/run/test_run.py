@@ -8,23 +8,19 @@ from taichigran.config import Config
 from taichigran.errors import InputError, SimulationError
 from taichigran.io.checkpoint import load_checkpoint
 from taichigran.io.h5md import TrajectoryReader
+from taichigran.model.packing import REPORT_ORDER, report_text
 from taichigran.run.directory import RunDirectoryLock
 from taichigran.run.runner import Run
 
 from support.quaternions import rotation_matrix
-from support.run_cases import h5_tree
+from support.hdf5 import h5_tree
+from support.tiny_run import tiny_config
 
 
 def tiny(**over) -> Config:
-    """60 spheres in a 0.8 mm box, dt 1e-6 s, 3,000 shaking steps."""
-    base = {
-        "particles.count": 60, "box.size": [8e-4, 8e-4, 8e-4], "run.dt": 1e-6, "run.threads": 1,
-        "shaking.duration": 3e-3, "settle.max_time": 0.2, "output.frame_interval": 5e-4,
-        "output.observable_interval": 2e-4, "output.msd_waiting_times": [0.0, 1e-3],
-        "output.msd_per_particle_lags": [5e-4], "output.checkpoint_every": 0.0, "output.analyze": False,
-    }
-    base.update(over)
-    return Config().replace(base)
+    """The tiny system (support.tiny_run), 3,000 shaking steps."""
+    return tiny_config({"shaking.duration": 3e-3, "output.frame_interval": 5e-4, "output.observable_interval": 2e-4,
+                        "output.msd_waiting_times": [0.0, 1e-3], "output.msd_per_particle_lags": [5e-4], **over})
 
 
 def assert_same_trajectory(a, b):
@@ -42,6 +38,12 @@ def test_resume_equals_uninterrupted_bitwise(tmp_path):
     cfg = tiny()
     a = Run.create(cfg, tmp_path / "A", quiet=True).execute()
     assert a.status == "done" and a.step == 3000
+    # the summary names every packing fraction it gives, the box-independent core first
+    with TrajectoryReader(tmp_path / "A") as tr:
+        last = {d: float(tr.observable(f"packing_fraction_{d}").value[-1]) for d in REPORT_ORDER}
+    assert a.message.endswith("; final packing fraction: " + report_text(last))
+    assert a.message.split("final packing fraction: ")[1].startswith("core ")
+    assert all(f"{d} " in a.message for d in REPORT_ORDER) and a.message in (tmp_path / "A" / "log.txt").read_text()
     stopped = Run.create(cfg, tmp_path / "B", quiet=True).execute(stop_at_step=1100)
     assert stopped.status == "interrupted" and 1100 <= stopped.step < 3000
     ck = load_checkpoint(tmp_path / "B" / "checkpoint.h5")

@@ -23,11 +23,11 @@ import os
 
 import numpy as np
 
-from ...errors import InputError
+from ...errors import InputError, first_line
 from ..files import remove_if_present, write_failure
 from .layout import (
     COMPRESSION, FRAME_UNITS, H5MD_VERSION, LIBVER, MSD_QUANTITIES, OBSERVABLE_UNITS, UNITS_MODULE_VERSION,
-    attr_value, checked_dataset, fixed_string, h5py_module, particle_chunk, set_unit, short_error, vlen_ascii,
+    attr_value, checked_dataset, fixed_string, h5py_module, particle_chunk, set_unit, vlen_ascii,
 )
 from .reader import TrajectoryReader
 from .repair import marked_open, rebuild
@@ -301,7 +301,7 @@ class TrajectoryWriter:
             f = h5py.File(self.path, "r+", libver=LIBVER)
         except OSError as exc:
             if not marked_open(exc):
-                raise InputError(f"{self.path} is not a readable HDF5 file, corrupt or truncated ({short_error(exc)})") from None
+                raise InputError(f"{self.path} is not a readable HDF5 file, corrupt or truncated ({first_line(exc)})") from None
             f = None
         #: why the file was rebuilt before reopening ("" when it was not)
         self.rebuilt = ""
@@ -313,7 +313,7 @@ class TrajectoryWriter:
             try:
                 f = h5py.File(self.path, "r+", libver=LIBVER)
             except OSError as exc:
-                raise InputError(f"{self.path} is not a writable HDF5 file ({short_error(exc)})") from None
+                raise InputError(f"{self.path} is not a writable HDF5 file ({first_line(exc)})") from None
         self._file = f
         try:
             self._bind()
@@ -340,7 +340,7 @@ class TrajectoryWriter:
             if isinstance(exc, OSError) and exc is self.failed:
                 raise
             self._close_quietly()
-            raise InputError(f"{self.path} is damaged: cannot truncate it to the checkpoint ({short_error(exc)})") from None
+            raise InputError(f"{self.path} is damaged: cannot truncate it to the checkpoint ({first_line(exc)})") from None
 
     def _truncate(self, frames: int, observables: int):
         self._frame_step.resize((frames,))
@@ -411,6 +411,10 @@ class TrajectoryWriter:
     def user_observables_written(self) -> dict:
         """{name: rows} of the user observables."""
         return {name: int(step.shape[0]) for name, (step, _, _) in self._user.items()}
+
+    def user_observable_shape(self, name: str) -> tuple:
+        """The shape of one value of the user observable ``name`` (fixed at creation)."""
+        return tuple(self._user[name][2].shape[1:])
 
     def last_user_observable_step(self, name: str) -> int | None:
         d = self._user[name][0]
