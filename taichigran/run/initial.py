@@ -222,9 +222,13 @@ def _check_values(path, state: dict, cfg: Config) -> None:
     lo, hi = (0.5 * d for d in diameter_range(cfg))
     bad = np.nonzero((r < lo * (1 - 1e-9)) | (r > hi * (1 + 1e-9)))[0]
     if bad.size:
+        d = cfg.particles.diameter
+        spread = max(2 * r.max() / d - 1, 1 - 2 * r.min() / d)
         raise InputError(f"initial.from = {path}: particle {int(bad[0])} has radius {r[bad[0]]:g} m, outside "
-                         f"{lo:g}-{hi:g} m, the radii of particles.diameter = {cfg.particles.diameter:g} m and its "
-                         f"polydispersity ({bad.size} particles)")
+                         f"{lo:g}-{hi:g} m, the radii of particles.diameter = {d:g} m and its "
+                         f"polydispersity ({bad.size} particles; the file's diameters "
+                         f"{2 * r.min():g}-{2 * r.max():g} m need particles.polydispersity >= {spread:.3g} "
+                         f"with a uniform distribution)")
 
 
 def _finite(x):

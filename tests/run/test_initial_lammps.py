@@ -23,7 +23,8 @@ from support.tiny_run import tiny_config, tiny_toml
 needs_lammps = pytest.mark.skipif(not lmp_io.lammps_available(), reason=lmp_io.INSTALL_HINT)
 
 L = 8e-4  # [m] the container's edge
-TINY = {"shaking.duration": 2e-4, "output.frame_interval": 1e-4, "output.observable_interval": 1e-4,
+# the LAMMPS bed's diameters, 126..154 um, are the uniform distribution d = 140 um +- 10 %
+TINY = {"particles.polydispersity": 0.1, "shaking.duration": 2e-4, "output.frame_interval": 1e-4, "output.observable_interval": 1e-4,
         "output.msd_waiting_times": [0.0], "output.msd_per_particle_lags": [1e-4]}
 LEFT_AT_DEFAULT = ("settle.max_time", "output.checkpoint_every")  # of support.tiny_run: this file's runs use the defaults
 TOML = tiny_toml(TINY, without=LEFT_AT_DEFAULT)
