@@ -161,6 +161,7 @@ def run_lammps(state: dict, cfg, nsteps: int, *, threads: int = 1, suffix: str |
     script are written (default: a temporary folder, removed afterwards); with ``dump_every``,
     a dump ``traj.dump`` is written there too.
     """
+    _import_lammps()  # a missing LAMMPS says how to install it before anything else
     if nsteps < 0 or warmup < 0:
         raise InputError("nsteps and warmup must be >= 0")
     n = len(np.asarray(state["position"]))
