@@ -210,6 +210,53 @@ def loose_table(members, result, t_gain=0.3, t_drift=0.5, name="bulk"):
     print()
 
 
+def loose_figure(members, path, name="bulk"):
+    """One panel per starting protocol: the seed-mean gain phi(t) - phi(0) of ``name``, averaged
+    over one period, with no shaking (the drift) and at each Gamma; shaded: +- standard error."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    protocols = {}
+    for d in members:
+        fam = family_of(d)
+        for part in ("-drift", "-shaken"):
+            if fam.endswith(part):
+                cfg = member_config(d)
+                protocols.setdefault(fam[: -len(part)], {}).setdefault(cfg["shaking"]["amplitude"] if part == "-shaken" else 0.0, []).append(d)
+    if not protocols:
+        return
+    fig, axes = plt.subplots(1, len(protocols), figsize=(3.2 * len(protocols), 3.2), sharey=True, constrained_layout=True)
+    for ax, (proto, by_amp) in zip(np.atleast_1d(axes), protocols.items()):
+        for amp in sorted(by_amp):
+            curves = []
+            for d in by_amp[amp]:
+                ts = RunData(d).observable(f"packing_fraction_{name}")
+                if ts is None or len(ts.time) < 2:
+                    continue
+                dt = float(np.median(np.diff(ts.time)))
+                k = max(1, int(round(PERIOD / dt)))
+                smooth = np.convolve(ts.value, np.ones(k) / k, mode="valid")
+                curves.append((ts.time[k - 1:], smooth - ts.value[0]))
+            if not curves:
+                continue
+            n = min(len(c[0]) for c in curves)
+            t, v = curves[0][0][:n], np.array([c[1][:n] for c in curves])
+            m = v.mean(axis=0)
+            e = v.std(axis=0, ddof=1) / np.sqrt(len(v)) if len(v) > 1 else np.zeros_like(m)
+            label = "no shaking" if amp == 0 else f"Gamma = {gamma(amp):.2f}"
+            ax.plot(t, m, label=f"{label} ({len(v)})", color="k" if amp == 0 else None, ls="--" if amp == 0 else "-")
+            ax.fill_between(t, m - e, m + e, alpha=0.25, color="k" if amp == 0 else ax.lines[-1].get_color())
+        ax.set_title(proto)
+        ax.set_xlabel("time since the bed settled [s]")
+        ax.axhline(0, color="0.6", lw=0.6)
+    np.atleast_1d(axes)[0].set_ylabel(f"gain of phi ({name}), one-period mean")
+    np.atleast_1d(axes)[-1].legend(fontsize=8, loc="lower right")
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+
+
 def _cell(row, key="mean", err="error", sci=True):
     if row is None or row.get(key) is None:
         return "-"
@@ -349,6 +396,7 @@ def main(argv=None) -> int:
     p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     p.add_argument("sweep_dirs", nargs="+")
     p.add_argument("--json", help="write the numbers here too")
+    p.add_argument("--figure-loose", metavar="PNG", help="write the loose starts' phi(t) per protocol here")
     p.add_argument("--tables", default="settled,densification,loose,msd,walls",
                    help="comma-separated subset of settled, densification, loose, msd, walls")
     a = p.parse_args(argv)
@@ -365,6 +413,8 @@ def main(argv=None) -> int:
         msd_tables(a.sweep_dirs, result)
     if "walls" in tables:
         walls_table(members, result)
+    if a.figure_loose:
+        loose_figure(members, a.figure_loose)
     if a.json:
         with open(a.json, "w") as fh:
             json.dump(result, fh, indent=1)
