@@ -64,7 +64,10 @@ class Simulation:
     :class:`~taichigran.engine.container.ContainerMotion` (default: the motion of cfg.shaking,
     its ``kind``); gravity: a :class:`~taichigran.engine.gravity.GravitySchedule` (default: the
     schedule of cfg.gravity); extra_forces: :class:`~taichigran.engine.extra_forces.ExtraForce`
-    terms compiled into the step. Raises InputError when run.dt is unstable, the motion or the
+    terms compiled into the step; radii: (N,) [m] in particle id order, the spheres' radii when
+    they are not the config's draw (a checkpoint's after spheres were added, removed or an
+    intruder put in: the neighbour grid and partner slots are sized for them; the same radii in
+    another order change nothing). Raises InputError when run.dt is unstable, the motion or the
     gravity schedule cannot be loaded, or naming the term whose function does not compile. The
     particle sizes are drawn here
     (seeded by run.seed); positions come from :meth:`insert_particles` or :meth:`set_state`.
@@ -84,7 +87,7 @@ class Simulation:
     """
 
     def __init__(self, cfg: Config, motion: ContainerMotion | None = None, gravity: GravitySchedule | None = None,
-                 extra_forces=()):
+                 extra_forces=(), radii=None):
         if motion is not None and not isinstance(motion, ContainerMotion):
             raise InputError(f"motion must be a ContainerMotion, got {type(motion).__name__}")
         if gravity is not None and not isinstance(gravity, GravitySchedule):
@@ -100,7 +103,7 @@ class Simulation:
         self.n = cfg.particles.count
         self.dt = cfg.run.dt
         self._rng = np.random.default_rng(cfg.run.seed)  # the sizes, then the insertion
-        radii = insertion.draw_radii(cfg, self._rng)
+        radii = self._radii(cfg, insertion.draw_radii(cfg, self._rng), radii)
         masses = cfg.particles.density * 4.0 / 3.0 * math.pi * radii**3
         stability.check_time_step(cfg, m_min=float(masses.min()))
         self.device = init_taichi(cfg.run.arch, cfg.run.threads)
@@ -170,6 +173,19 @@ class Simulation:
         self._order = ParticleOrder(self.n)
         self._forces_valid = False  # False: the next step starts with a setup force evaluation
 
+    @staticmethod
+    def _radii(cfg: Config, drawn: np.ndarray, given) -> np.ndarray:
+        """The radii [m] (N,) the fields start with and the grid is sized for: ``drawn`` (the
+        config's), unless ``given`` holds other values than the draw (not merely another order)."""
+        if given is None:
+            return drawn
+        given = np.asarray(given, dtype=np.float64)
+        if given.shape != (cfg.particles.count,):
+            raise InputError(f"radii must have shape ({cfg.particles.count},) (particles.count), got {given.shape}")
+        if not np.all(np.isfinite(given)) or np.any(given <= 0):
+            raise InputError("radii must be positive and finite")
+        return drawn if np.array_equal(np.sort(given), np.sort(drawn)) else given
+
     # ------------------------------------------------------------------ motion and gravity
     @staticmethod
     def _configured_motion(cfg: Config):
@@ -206,6 +222,16 @@ class Simulation:
         if g0.shape != (3,) or not np.all(np.isfinite(g0)):
             raise InputError(f"gravity schedule {type(self.gravity).__name__}: g(0) = {g0} is not a finite 3-vector")
 
+    def set_gravity(self, g: float) -> None:
+        """Change a constant gravity live (from the next step on): g [m/s^2], its magnitude along
+        -z (9.81 is the paper's; 0 weightless). cfg.gravity.g follows. InputError for a
+        piecewise or function schedule (their g(t) is the preset's) and for a g that is not finite."""
+        if self.cfg.gravity.schedule != "constant":
+            raise InputError(f"set_gravity: the gravity schedule is {self.cfg.gravity.schedule!r}; "
+                             "only a constant gravity can be set live")
+        self.cfg = self.cfg.replace({"gravity.g": float(g)})  # validates: finite
+        self.gravity.set_parameters(g=float(g))
+
     @property
     def gamma(self) -> float | None:
         """The motion's Gamma (peak acceleration over |g(0)|), None where it defines none."""
@@ -240,8 +266,12 @@ class Simulation:
 
     def set_force_parameters(self, name: str, **values) -> None:
         """Change parameters of the extra force term ``name`` live (from the next step on), e.g.
-        ``sim.set_force_parameters("drag", gamma=2e-3)``."""
+        ``sim.set_force_parameters("drag", gamma=2e-3)``; a term of the config's ``[hooks]``
+        (named ``hooks.NAME``) has its cfg.hooks params follow."""
         self._engine.extra.set(name, **values)
+        hook = name.split(".", 1)[1] if name.startswith("hooks.") else None
+        if hook in self.cfg.hooks:
+            self.cfg = self.cfg.replace({f"{name}.params.{k}": v for k, v in values.items()})
 
     def force_parameters(self, name: str) -> dict:
         """The current parameters of the extra force term ``name``."""

@@ -125,7 +125,8 @@ def _call_hook(label, func, ctx, params):
 
 class RecordObservable(Operation):
     """A user observable: ``func(ctx, **params)`` (a number or an array of a fixed shape),
-    appended to ``/observables/NAME`` of trajectory.h5 at its trigger's steps."""
+    appended to ``/observables/NAME`` of trajectory.h5 at its trigger's steps; ``latest``: the
+    last value written (None before the first)."""
 
     def __init__(self, name, func, params, unit, trigger, writer=None, label=None):
         self.name = name
@@ -135,6 +136,7 @@ class RecordObservable(Operation):
         self.unit = unit
         self.trigger = trigger
         self.writer = writer
+        self.latest = None
 
     def evaluate(self, ctx) -> np.ndarray:
         """The value now (float64); HookError when it raises, is not numeric or holds NaN."""
@@ -152,7 +154,8 @@ class RecordObservable(Operation):
         last = self.writer.last_user_observable_step(self.name)
         if last is not None and last >= ctx.step:
             return
-        self.writer.write_user_observable(self.name, ctx.step, ctx.time, self.evaluate(ctx))
+        self.latest = self.evaluate(ctx)
+        self.writer.write_user_observable(self.name, ctx.step, ctx.time, self.latest)
 
 
 class RunCallback(Operation):

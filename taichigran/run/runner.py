@@ -197,7 +197,8 @@ class Run:
 
         user_code = UserCode.from_hooks(load_hooks(cfg))
         user_code.check_unchanged(ck.run.get("code_sha256", {}), directory, allow_changed_code)
-        sim = Simulation(cfg, extra_forces=user_code.hooks.extra_forces())
+        # the checkpoint's radii size the engine's grid (a sandbox's record may hold other spheres than the config draws)
+        sim = Simulation(cfg, extra_forces=user_code.hooks.extra_forces(), radii=ck.state["radius"])
         run = cls(cfg, directory, plan, sim, quiet=quiet, progress=progress)
         run.user_code = user_code
         run._fresh = False
@@ -343,7 +344,6 @@ class Run:
         """Phases insert + settle (or initial.from), start of shaking, the events at step 0."""
         from ..engine import protocol
         from ..model import stability
-        from ..io.h5md import TrajectoryWriter
 
         cfg, sim, plan = self.cfg, self.sim, self.plan
         limit = sim.stability_limit()
@@ -380,6 +380,13 @@ class Run:
                           radius=s.radius, orientation=s.orientation)
             self.log(f"initial.from: {s.description}")
         protocol.start_shaking(sim)
+        self._begin_shaking()
+
+    def _begin_shaking(self) -> None:
+        """At shaking step 0: open trajectory.h5, build the operations, act at step 0, checkpoint."""
+        from ..io.h5md import TrajectoryWriter
+
+        cfg, sim, plan = self.cfg, self.sim, self.plan
         radius = sim.get_state()["radius"]
         shapes = self.user_code.observable_shapes(self._context(0), plan, cfg) if self.user_code.has_observables else {}
         self.writer = TrajectoryWriter(
