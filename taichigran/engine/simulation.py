@@ -251,7 +251,8 @@ class Simulation:
     def set_shaking(self, amplitude=None, frequency=None, phase=None, **parameters) -> None:
         """Change the container motion live: amplitude [m], frequency [Hz], phase [rad], or another
         parameter of its kind (e.g. amplitude2, tap_period; :data:`taichigran.model.shaking.KIND_KEYS`);
-        InputError for one the motion does not have. cfg.shaking follows where it holds the key."""
+        InputError for one the motion does not have. cfg.shaking follows where it holds the key (a
+        user class: amplitude, frequency, phase and the keys of its ``[shaking]`` table)."""
         given = dict(amplitude=amplitude, frequency=frequency, phase=phase, **parameters)
         values = {k: float(v) for k, v in given.items() if v is not None}
         own = self.motion.parameters()
@@ -261,7 +262,8 @@ class Simulation:
                              f"(its parameters: {', '.join(own)})")
         s = self.cfg.shaking
         in_config = ("amplitude", "frequency", "phase") if s.is_user_class else KIND_KEYS[s.kind]
-        self.cfg = self.cfg.replace({f"shaking.{k}": v for k, v in values.items() if k in in_config})
+        own_keys = tuple(s.parameters) if s.is_user_class else ()
+        self.cfg = self.cfg.replace({f"shaking.{k}": v for k, v in values.items() if k in in_config + own_keys})
         self.motion.set_parameters(**values)
 
     def set_force_parameters(self, name: str, **values) -> None:

@@ -102,7 +102,10 @@ class LiveRun(Run):
         return step - start
 
     def checkpoint(self) -> None:
-        """Write checkpoint.h5 at the step reached (complete once :attr:`finished`), with ``cfg``."""
+        """Write checkpoint.h5 at the step reached (complete once :attr:`finished`), with ``cfg``;
+        after :meth:`finish` the complete one stays (the Simulation may have gone on)."""
+        if getattr(self, "_done", False):
+            return
         if self._stop_request is not None:
             self._events(self.step, everything=True)  # as a run a callback stops: its last frame and observables
         self._checkpoint(complete=self.finished)
@@ -117,6 +120,8 @@ class LiveRun(Run):
         check_output_dir(directory, overwrite)
         self.checkpoint()
         lock = prepare_output_dir(directory, overwrite)
+        counts = self._writer_counts()
+        self.writer.close()  # a closed file copies as a closed file (an open one reads as left by a killed writer)
         try:
             for name in RUN_FILES:
                 source = os.path.join(self.directory, name)
@@ -127,11 +132,24 @@ class LiveRun(Run):
                     shutil.copyfile(source, target)
         finally:
             lock.release()
+            self._reopen(counts)
         return directory
+
+    def _reopen(self, counts: dict) -> None:
+        """Open trajectory.h5 again where it was and hand it to the operations that write to it."""
+        from ..io.h5md import TrajectoryWriter
+
+        self.writer = TrajectoryWriter.open_existing(
+            self.trajectory_path, frames=counts["frames"], observables=counts["observables"],
+            user_observables=counts.get("user_observables", {}))
+        for op in self.operations:
+            if hasattr(op, "writer"):
+                op.writer = self.writer
 
     def finish(self) -> None:
         """At the end of the record: the complete checkpoint and the last line of log.txt."""
         self.checkpoint()
+        self._done = True
         self.log(f"done: shaking step {self.step} (t = {self.sim.shaking_time:.6g} s)"
                  + (f", stopped by a callback: {self._stop_request}" if self._stop_request else ""))
 
