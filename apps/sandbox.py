@@ -1,12 +1,12 @@
 #!/usr/bin/env python
 """The interactive sandbox: a GGUI window running a preset live (same as ``taichigran sandbox``).
 
-    python apps/sandbox.py presets/quick.toml [--set particles.count=800] [--size 1280x800]
+    python apps/sandbox.py presets/quick.toml [--set particles.count=800] [--console] [--out DIR]
 
-Keys: Space pause, N step, S start shaking, R reset, C colour mode, X cut plane, P screenshot,
-arrows / left-drag orbit, + - zoom, Esc quit; the presets window (top right) switches to another
-bundled preset, the plots (lower left) show phi(t) and the kinetic energy live. See
-taichigran/app/sandbox.py.
+Keys: Space pause, N step, S start shaking, T tap, M motion kind, O pour, I intruder, W save as
+run, P screenshot, V video, C colour mode, X cut plane, R reset, arrows / left-drag orbit, + -
+zoom, Esc quit; click a sphere to pick it, right-click to remove the spheres around it. See
+docs/sandbox.md and taichigran/sandbox/window.py.
 """
 
 import sys

@@ -1,10 +1,11 @@
-"""The sandbox's hooks: the preset's ``[hooks]`` run live, with a slider per force parameter.
+"""The sandbox's hooks window: a slider for every number among the force hooks' params, the
+latest value of each recorded observable, the callbacks.
 
-:class:`HookPanel` gives the sandbox's Simulation the force hooks (compiled into the step), draws
-a window with a slider for every number among their params (applied with
-``Simulation.set_force_parameters`` while the simulation runs), shows the latest value of each
-scalar observable and calls the callbacks when their time comes (checked after each redraw's
-steps, on the shaking clock; ``ctx.stop()`` pauses the sandbox).
+The preset's ``[hooks]`` run in the record (:class:`~taichigran.run.recording.LiveRun`: force
+terms compiled into the step, observables and callbacks on the shaking clock, as in a run); this
+window only drives and shows them: a slider changes a force parameter live through
+:meth:`Lab.set_force_parameter <taichigran.sandbox.lab.Lab.set_force_parameter>` (entered in
+the log, kept by "save as run").
 """
 
 from __future__ import annotations
@@ -24,80 +25,36 @@ def slider_range(value: float) -> tuple[float, float]:
     return -1.0, 1.0
 
 
-class HookPanel:
-    """The loaded :class:`~taichigran.scripting.hooks.Hooks` of the sandbox's preset; ``log``:
-    where messages go (one line each)."""
+def force_sliders(hooks) -> list:
+    """(force name ``hooks.NAME``, parameter, slider range) of every scalar force parameter of
+    the loaded :class:`~taichigran.scripting.hooks.Hooks`."""
+    return [(h.label, key, slider_range(v)) for h in hooks.forces for key, v in h.hook.params.items()
+            if isinstance(v, float)]
 
-    def __init__(self, hooks, log=print):
-        self.hooks = hooks
-        self.log = log
-        #: (force name, parameter, slider range) of every scalar force parameter
-        self.sliders = [(h.label, key, slider_range(v)) for h in hooks.forces for key, v in h.hook.params.items()
-                        if isinstance(v, float)]
-        self.values: dict = {}
-        self.stop_reason = None
-        self.reset()
 
-    def extra_forces(self) -> list:
-        return self.hooks.extra_forces()
+def recorded_values(record) -> dict:
+    """name -> the latest value the record wrote of each user observable (those written yet)."""
+    from ..run.operations import RecordObservable
 
-    def reset(self) -> None:
-        """A new simulation: the preset's parameter values, no observable values, callbacks from t = 0."""
-        self.values = {(name, key): float(h.hook.params[key]) for h in self.hooks.forces
-                       for name, key, _ in self.sliders if name == h.label}
-        self.latest = {}
-        self.next_every = {}  # name -> the next time [s] of its `every` cadence
-        self.checked_until = -1.0  # the shaking time [s] of the last after_steps
-        self.stop_reason = None
+    if record is None:
+        return {}
+    return {op.name: op.latest for op in record.operations if isinstance(op, RecordObservable) and op.latest is not None}
 
-    def set(self, sim, name: str, key: str, value: float) -> None:
-        """Drive the parameter ``key`` of the force hook ``name`` (``hooks.NAME``) live."""
-        sim.set_force_parameters(name, **{key: float(value)})
-        self.values[(name, key)] = float(value)
 
-    def after_steps(self, sim) -> None:
-        """Run the observables and callbacks whose time has come (shaking clock)."""
-        if not sim.shaking:
-            return
-        from ..run.operations import EventContext, HookError, RecordObservable, RunCallback
-
-        ctx = EventContext(sim, sim.shaking_steps, sim.shaking_time, observables=self.latest, log=self.log)
-        for h in self.hooks.observables + self.hooks.callbacks:
-            if not self._due(h, ctx.time, sim.cfg.output.observable_interval):
-                continue
-            try:
-                if h.kind == "observable":
-                    op = RecordObservable(h.name, h.obj, h.hook.params, h.hook.unit, None, label=h.label)
-                    self.latest[h.name] = op.evaluate(ctx)
-                else:
-                    RunCallback(h.name, h.obj, h.hook.params, None, label=h.label).act(ctx)
-            except HookError as exc:
-                self.stop_reason = str(exc)
-        self.checked_until = ctx.time
-        if ctx.stop_reason is not None:
-            self.stop_reason = ctx.stop_reason
-
-    def _due(self, h, t: float, observable_every: float) -> bool:
-        """Whether hook h runs at shaking time t: its `every` cadence (an observable's default:
-        output.observable_interval) has come round, or one of its `at` times has passed."""
-        due = any(self.checked_until < a <= t for a in h.hook.at)
-        every = h.hook.every or (observable_every if h.kind == "observable" else 0.0)
-        if every > 0 and t >= self.next_every.get(h.name, 0.0):
-            self.next_every[h.name] = t + every
-            due = True
-        return due
-
-    def draw(self, gui, sim, y0: float = 0.63, width: float = 0.27) -> None:
-        """The hooks window (nothing when the preset has no hooks)."""
-        if not self.hooks.all:
-            return
-        with gui.sub_window("hooks", 0.0, y0, width, 0.99 - y0) as w:
-            for name, key, (lo, hi) in self.sliders:
-                value = w.slider_float(f"{name.split('.', 1)[1]}.{key}", self.values[(name, key)], lo, hi)
-                if value != self.values[(name, key)]:
-                    self.set(sim, name, key, value)
-            for name, value in self.latest.items():
-                v = np.asarray(value)
-                w.text(f"{name} = {float(v):.5g}" if v.ndim == 0 else f"{name} = {np.array2string(v, precision=4)}")
-            for h in self.hooks.callbacks:
-                w.text(f"callback {h.name} (every {h.hook.every:g} s)" if h.hook.every else f"callback {h.name}")
+def draw_hooks(gui, lab, y0: float = 0.7, width: float = 0.24) -> None:
+    """The hooks window (nothing when the preset has none)."""
+    hooks = lab.hooks
+    if not hooks.all:
+        return
+    with gui.sub_window("hooks", 0.0, y0, width, 0.99 - y0) as w:
+        for name, key, (lo, hi) in force_sliders(hooks):
+            value = float(lab.sim.force_parameters(name)[key])
+            shown = float(np.float32(value))  # the slider holds a float32: unmoved, it returns this
+            new = w.slider_float(f"{name.split('.', 1)[1]}.{key}", shown, lo, hi)
+            if new != shown:
+                lab.set_force_parameter(name, key, new)
+        for name, value in recorded_values(lab.record).items():
+            v = np.asarray(value)
+            w.text(f"{name} = {float(v):.5g}" if v.ndim == 0 else f"{name} = {np.array2string(v, precision=4)}")
+        for h in hooks.callbacks:
+            w.text(f"callback {h.name} (every {h.hook.every:g} s)" if h.hook.every else f"callback {h.name}")

@@ -1,18 +1,28 @@
-"""The sandbox's live plots: phi(t) and the kinetic energy, drawn as lines on the GGUI canvas.
+"""The sandbox's live plots: matplotlib axes (ticks, units, labels, legends, log scales) drawn
+into an image the window shows beside the spheres.
 
-GGUI has no plot widget; a plot here is a ring buffer of samples (:class:`History`) and a
-polyline in a rectangle of the canvas (:class:`Plot`), drawn with ``canvas.lines`` on a
-``canvas.triangles`` background: a few hundred vertices copied per redraw, no image.
+Panels, top to bottom (the intruder's and the user's only when there is something to show):
 
-- phi(t): the paper's packing fraction (centres' bounding box) and the box-independent bulk
-  value (the plateau of the solid-fraction profile), both of
-  :class:`taichigran.analysis.packing.PackingFraction`; the bulk profile costs milliseconds
-  to a second, so it is sampled at most once per ``phi_cost_share`` of the wall time spent;
-- the kinetic energy, translational plus rotational, per particle over m g d (the settle
-  criterion's ratio, :func:`taichigran.engine.protocol.kinetic_energy_ratio`), log10, sampled
-  every redraw.
+- packing fraction phi(t): the paper's (solid volume over the centres' bounding box) and the
+  box-independent bulk value (the plateau of the solid-fraction profile), both of
+  :class:`taichigran.analysis.packing.PackingFraction`;
+- kinetic energy per sphere over m g0 d, log scale (the settle criterion's ratio with g0 the
+  preset's gravity, so that it stays comparable while the gravity slider moves);
+- the mean-squared displacement <dr^2>/d^2 against the lag tau [s], log-log, one curve per
+  waiting time t_w, read from the record's on-the-fly accumulator
+  (:class:`taichigran.run.msd.MSDAccumulator`): each curve grows to longer lags as the record
+  goes on;
+- the solid-fraction profile phi(z) against the height z/d above the floor (the latest sample);
+- the intruder's height z/d above the floor and the bed's top against t;
+- the user's plots (``Lab.plot``, the console), one panel each.
 
-Time is the simulation time [s] since insertion (settling, then shaking).
+Time t [s] is the simulated time since the sandbox started; a dotted line marks where a record
+began. Drawing a whole figure takes a matplotlib second on a loaded machine, so the image is
+drawn in two layers (blitting): the axes, ticks, labels and legends are drawn when their limits
+must change (chosen with room to grow, :func:`grown_limits`), at most ``draw_share`` of the
+wall time; the curves are drawn onto a copy of that background at every redraw (milliseconds).
+Sampling (:meth:`LivePlots.sample`) is cheap except the packing fractions (milliseconds to a
+second at N = 20,000), sampled at most ``profile_share`` of the wall time.
 """
 
 from __future__ import annotations
@@ -23,13 +33,16 @@ import time
 import numpy as np
 
 #: samples kept per curve
-CAPACITY = 300
-#: (red, green, blue) of the curves
-CENTERS_COLOR = (0.85, 0.25, 0.15)
-BULK_COLOR = (0.15, 0.35, 0.85)
-ENERGY_COLOR = (0.15, 0.55, 0.25)
-BACKGROUND = (1.0, 1.0, 1.0)
-FRAME_COLOR = (0.55, 0.55, 0.6)
+CAPACITY = 600
+CENTERS_COLOR = "tab:red"
+BULK_COLOR = "tab:blue"
+ENERGY_COLOR = "tab:green"
+INTRUDER_COLOR = "tab:purple"
+USER_COLOR = "tab:brown"
+STYLE = {"font.size": 7, "axes.labelsize": 7, "legend.fontsize": 6, "xtick.labelsize": 6, "ytick.labelsize": 6,
+         "axes.linewidth": 0.6, "lines.linewidth": 1.0, "xtick.direction": "in", "ytick.direction": "in",
+         "legend.frameon": False, "mathtext.fontset": "dejavusans"}
+TIME_LABEL = "t [s] (simulated, since the sandbox started)"
 
 
 class History:
@@ -74,137 +87,292 @@ class History:
         return np.concatenate([a[k:], a[:k]])
 
 
-def polyline_segments(x, y, lower, upper, y_range) -> np.ndarray:
-    """(2 (M-1), 2) float32 canvas points, pairs of segment ends for ``canvas.lines``: the
-    curve (x, y) scaled into the rectangle lower..upper (canvas coordinates 0..1, y up), x over
-    its own range, y over ``y_range``; non-finite samples are left out."""
-    x, y = np.asarray(x, float), np.asarray(y, float)
-    ok = np.isfinite(x) & np.isfinite(y)
-    x, y = x[ok], y[ok]
-    if len(x) < 2:
-        return np.zeros((0, 2), np.float32)
-    x0, x1 = x[0], x[-1]
-    u = (x - x0) / (x1 - x0) if x1 > x0 else np.zeros_like(x)
-    y0, y1 = y_range
-    v = np.clip((y - y0) / (y1 - y0), 0.0, 1.0) if y1 > y0 else np.full_like(y, 0.5)
-    points = np.column_stack([lower[0] + u * (upper[0] - lower[0]), lower[1] + v * (upper[1] - lower[1])])
-    return np.repeat(points, 2, axis=0)[1:-1].astype(np.float32)
+def msd_curves(accumulator, diameter: float, quantity: str = "translational") -> list:
+    """[(t_w [s], lags (L',) [s], <dr^2>/d^2 (L',))] for each waiting time of the accumulator,
+    with the lags reached so far (its finite, positive values; none yet: empty arrays)."""
+    if accumulator is None:
+        return []
+    out = []
+    means = accumulator.means[quantity]
+    for w, tw in enumerate(accumulator.waiting_times):
+        y = means[w] / diameter**2
+        ok = np.isfinite(y) & (y > 0)
+        out.append((float(tw), accumulator.lags[ok], y[ok]))
+    return out
 
 
-def value_range(*curves, pad: float = 0.05, min_span: float = 0.0) -> tuple[float, float]:
-    """(lo, hi) over the finite values of ``curves``, padded by ``pad`` of the span (at least
-    ``min_span``); (0, 1) when there are none."""
-    finite = [c[np.isfinite(c)] for c in curves]
-    finite = np.concatenate(finite) if finite else np.zeros(0)
-    if not len(finite):
-        return 0.0, 1.0
-    lo, hi = float(finite.min()), float(finite.max())
-    span = max(hi - lo, min_span)
-    mid = 0.5 * (lo + hi)
-    return mid - 0.5 * span * (1 + 2 * pad), mid + 0.5 * span * (1 + 2 * pad)
+def grown_limits(values, current=None, log: bool = False, grow: float = 0.0, floor=None) -> tuple:
+    """Axis limits for ``values`` (any finite ones; none: ``current`` or (0, 1)): ``current``
+    while it holds them and is not more than four times (log: 1e3 times) their span, else new
+    ones, padded (log: to whole decades) and with ``grow`` of the span of room above (a time
+    axis). A span of a few percent of the values (log: a decade) counts as theirs when they
+    have less. ``floor``: the lowest lower limit allowed."""
+    v = np.asarray(values, dtype=float)
+    v = v[np.isfinite(v) & ((v > 0) if log else True)]
+    if not len(v):
+        return current if current is not None else ((1e-3, 1.0) if log else (0.0, 1.0))
+    lo, hi = float(v.min()), float(v.max())
+    if log:
+        lo, hi = math.log10(lo), math.log10(hi)
+    if current is not None:
+        c0, c1 = (math.log10(c) for c in current) if log else current
+        needed = max(hi - lo, 1.0 if log else max(0.05 * max(abs(lo), abs(hi)), 1e-12))
+        if c0 <= lo and hi <= c1 and (c1 - c0) <= 4.0 * needed:
+            return current
+    span = hi - lo
+    if log:
+        a, b = math.floor(lo - 0.05), math.ceil(hi + grow * max(span, 1.0) + 0.05)
+        return 10.0**a, 10.0**max(b, a + 1)
+    from matplotlib.ticker import MaxNLocator
 
-
-class Plot:
-    """A rectangle of the canvas (lower, upper corners in 0..1, y up) with up to a few curves."""
-
-    def __init__(self, lower, upper, colors, capacity: int = CAPACITY):
-        import taichi as ti
-
-        self.lower, self.upper = np.asarray(lower, float), np.asarray(upper, float)
-        self.colors = tuple(colors)
-        self._curves = [ti.Vector.field(2, ti.f32, shape=2 * (capacity - 1)) for _ in self.colors]
-        self._background = ti.Vector.field(2, ti.f32, shape=6)
-        self._frame = ti.Vector.field(2, ti.f32, shape=8)
-        (x0, y0), (x1, y1) = self.lower, self.upper
-        self._background.from_numpy(np.array([[x0, y0], [x1, y0], [x1, y1], [x0, y0], [x1, y1], [x0, y1]], np.float32))
-        corners = np.array([[x0, y0], [x1, y0], [x1, y1], [x0, y1]], np.float32)
-        self._frame.from_numpy(np.stack([corners, np.roll(corners, -1, axis=0)], axis=1).reshape(8, 2))
-
-    def draw(self, canvas, time, curves, y_range, width: float = 0.005) -> None:
-        """Draw ``curves`` (one (M,) array per colour) against ``time`` (M,)."""
-        canvas.triangles(self._background, color=BACKGROUND)
-        canvas.lines(self._frame, 0.0015, color=FRAME_COLOR)
-        for field, color, y in zip(self._curves, self.colors, curves):
-            seg = polyline_segments(time, y, self.lower, self.upper, y_range)
-            if not len(seg):
-                continue
-            full = np.empty((field.shape[0], 2), np.float32)
-            full[: len(seg)] = seg
-            full[len(seg):] = seg[-1]  # unused pairs collapse onto the last point
-            field.from_numpy(full)
-            canvas.lines(field, width, color=color)
+    span = span if span > 0 else max(abs(hi), 1e-9) * 0.1
+    a, b = MaxNLocator(nbins=4).view_limits(lo - 0.08 * span, hi + (0.08 + grow) * span)
+    if floor is not None:
+        a = max(a, floor)
+    return float(a), float(b)
 
 
 class LivePlots:
-    """phi(t) (centres' box and bulk) and log10 of the kinetic energy ratio of a running sandbox.
+    """The samples and the image of the sandbox's plots (see the module docstring).
 
-    phi_cost_share: the largest share of the wall time the bulk profile may take (its next
-    sample waits ``cost / share`` seconds after one that took ``cost``); 0 samples every call.
-    """
+    profile_share: the largest share of the wall time the packing fractions may take (their next
+    sample waits ``cost / share`` s after one that took ``cost``); draw_share: the same for
+    drawing the axes; 0: every call."""
 
-    def __init__(self, capacity: int = CAPACITY, phi_cost_share: float = 0.1):
+    def __init__(self, capacity: int = CAPACITY, profile_share: float = 0.05, draw_share: float = 0.05):
         self.phi = History(("centers", "bulk"), capacity)
-        self.energy = History(("log10_ratio",), capacity)
-        self.phi_cost_share = float(phi_cost_share)
-        self._next_phi = 0.0
-        self._plots = None
+        self.energy = History(("ratio",), capacity)
+        self.intruder = History(("height", "top"), capacity)
+        self.user: dict = {}
+        self.units: dict = {}
+        self.capacity = int(capacity)
+        self.profile_share = float(profile_share)
+        self.draw_share = float(draw_share)
+        self.profile = None  # (z / d (B,), phi (B,)) of the last packing sample
+        self.marks: list = []  # times [s] where a record began
+        self.msd: list = []  # msd_curves of the record
+        self.box_height = 1.0  # the box's height / d (the intruder panel's range)
+        self.draw_cost = 0.0  # [s] of the last drawing of the axes
+        self.draws = 0  # drawings of the axes so far
+        self._next_profile = 0.0
+        self._next_draw = 0.0
+        self._figure = None  # (key, figure, {panel: axes}, {panel: [lines]}, background)
+        self._limits: dict = {}
 
     def clear(self) -> None:
-        self.phi.clear()
-        self.energy.clear()
-        self._next_phi = 0.0
+        for h in (self.phi, self.energy, self.intruder, *self.user.values()):
+            h.clear()
+        self.user, self.units = {}, {}
+        self.profile, self.marks, self.msd = None, [], []
+        self._next_profile = 0.0
+        self._figure = None
 
-    def sample(self, sim, now: float | None = None) -> None:
-        """Record the state of ``sim`` (a :class:`~taichigran.engine.simulation.Simulation`) at its time."""
+    def mark(self, t: float) -> None:
+        """A record began at sandbox time t [s]."""
+        self.marks.append(float(t))
+        self._figure = None
+
+    # ---- samples ----------------------------------------------------------------------------------
+    def sample(self, lab, now: float | None = None, state: dict | None = None) -> None:
+        """Record the lab's state at its time (``state``: its ``sim.get_state()``, if at hand)."""
         from ..analysis.packing import PackingFraction
         from ..engine.protocol import kinetic_energy_ratio
         from ..model.box import Box
+        from ..run.operations import EventContext
 
-        t = sim.time
-        ratio = kinetic_energy_ratio(sim)
-        self.energy.append(t, log10_ratio=math.log10(ratio) if ratio > 0 else math.nan)
+        sim = lab.sim
+        t = lab.time
+        d = lab.preset.particles.diameter
+        self.box_height = float(sim.box[2]) / d
+        ratio = kinetic_energy_ratio(sim) * sim.cfg.gravity.reference / max(lab.preset.gravity.reference, 1e-30)
+        self.energy.append(t, ratio=ratio if ratio > 0 else math.nan)
+        s = state
+        if lab.intruder is not None:
+            s = s if s is not None else sim.get_state()
+            floor = s["container_offset_vector"][2]
+            others = np.ones(sim.n, bool)
+            others[lab.intruder] = False
+            top = float(np.max(s["position"][others, 2] + s["radius"][others]) - floor) if others.any() else math.nan
+            self.intruder.append(t, height=lab.intruder_height(s) / d, top=top / d)
+        for name, (func, unit) in list(lab.user_plots.items()):
+            ctx = EventContext(sim, sim.shaking_steps, sim.shaking_time, log=lab.log)
+            try:
+                value = float(np.asarray(func(ctx), dtype=float))
+            except Exception as exc:  # a plot that fails is dropped, with the reason
+                lab.refuse(f"plot {name} dropped: {type(exc).__name__}: {exc}")
+                del lab.user_plots[name]
+                self.user.pop(name, None)
+                continue
+            self.units[name] = unit
+            self.user.setdefault(name, History(("value",), self.capacity)).append(t, value=value)
+        self.msd = msd_curves(lab.record.msd if lab.record is not None else None, d)
         now = time.perf_counter() if now is None else now
-        if now < self._next_phi:
+        if now < self._next_profile:
             return
-        s = sim.get_state()
+        s = s if s is not None else sim.get_state()
         lower, upper = sim.container_bounds()
-        t0 = time.perf_counter()  # the profile's cost (the state copy is the redraw's anyway)
+        t0 = time.perf_counter()
         pf = PackingFraction().compute(s["position"], s["radius"], Box(lower, upper))
         self.phi.append(t, centers=pf.centers, bulk=pf.bulk)
-        if self.phi_cost_share > 0:
-            self._next_phi = now + (time.perf_counter() - t0) / self.phi_cost_share
+        profile = pf.profile
+        self.profile = ((profile.bin_centers - lower[2]) / d, np.asarray(profile.solid_fraction))
+        if self.profile_share > 0:
+            self._next_profile = now + (time.perf_counter() - t0) / self.profile_share
 
-    def draw(self, canvas, lower=(0.01, 0.02), upper=(0.26, 0.36)) -> None:
-        """Both plots, stacked in the canvas rectangle lower..upper (phi above, energy below)."""
-        if self._plots is None:
-            mid = 0.5 * (lower[1] + upper[1])
-            gap = 0.02 * (upper[1] - lower[1])
-            self._plots = (Plot((lower[0], mid + gap), upper, (CENTERS_COLOR, BULK_COLOR), self.phi.capacity),
-                           Plot(lower, (upper[0], mid - gap), (ENERGY_COLOR,), self.energy.capacity))
-        phi_plot, energy_plot = self._plots
-        c, b = self.phi.values("centers"), self.phi.values("bulk")
-        phi_plot.draw(canvas, self.phi.time, (c, b), self.phi_range)
-        energy_plot.draw(canvas, self.energy.time, (self.energy.values("log10_ratio"),), self.energy_range)
+    # ---- the curves of each panel -----------------------------------------------------------------
+    def panels(self) -> list:
+        """The panels to draw, top to bottom."""
+        names = ["phi", "energy", "msd", "profile"]
+        if len(self.intruder):
+            names.append("intruder")
+        return names + [f"user:{name}" for name in self.user]
 
-    @property
-    def phi_range(self) -> tuple[float, float]:
-        return value_range(self.phi.values("centers"), self.phi.values("bulk"), min_span=0.01)
+    def curves(self, name: str) -> list:
+        """[(x, y)] of the panel's curves, in the order of its lines."""
+        if name == "phi":
+            t = self.phi.time
+            return [(t, self.phi.values("centers")), (t, self.phi.values("bulk"))]
+        if name == "energy":
+            return [(self.energy.time, self.energy.values("ratio"))]
+        if name == "msd":
+            return [(lags, y) for _, lags, y in self.msd]
+        if name == "profile":
+            z, phi = self.profile if self.profile is not None else (np.zeros(0), np.zeros(0))
+            out = [(phi, z)]
+            if len(self.intruder):
+                h = self.intruder.latest("height")
+                out.append((np.array([0.0, 1.0]), np.array([h, h])))
+            return out
+        if name == "intruder":
+            t = self.intruder.time
+            return [(t, self.intruder.values("height")), (t, self.intruder.values("top"))]
+        h = self.user[name.split(":", 1)[1]]
+        return [(h.time, h.values("value"))]
 
-    @property
-    def energy_range(self) -> tuple[float, float]:
-        return value_range(self.energy.values("log10_ratio"), min_span=1.0)
+    def _wanted_limits(self, name: str, current) -> tuple:
+        """(xlim, ylim) of a panel for its curves now (``current``: the ones it has, or None)."""
+        cur_x, cur_y = current if current is not None else (None, None)
+        curves = self.curves(name)
+        xs = np.concatenate([c[0] for c in curves]) if curves else np.zeros(0)
+        ys = np.concatenate([c[1] for c in curves]) if curves else np.zeros(0)
+        if name == "msd":
+            return grown_limits(xs, cur_x, log=True), grown_limits(ys, cur_y, log=True)
+        if name == "profile":
+            return (0.0, 0.8), grown_limits(self.profile[0] if self.profile is not None else [], cur_y, floor=0.0)
+        if name == "intruder":
+            return grown_limits(xs, cur_x, grow=0.3), (0.0, self.box_height)
+        return grown_limits(xs, cur_x, grow=0.3), grown_limits(ys, cur_y, log=name == "energy")
 
-    def legend(self) -> list[str]:
-        """Short text lines for the panel: what the curves are, their latest values and ranges."""
-        lo, hi = self.phi_range
-        elo, ehi = self.energy_range
-        t = self.energy.time
-        span = f"t = {t[0]:.3g}..{t[-1]:.3g} s" if len(t) else "no samples yet"
-        return [
-            f"plots below: {span}",
-            f"phi(t), plot {lo:.3f}..{hi:.3f}:",
-            f"  centres' box (paper, red) {self.phi.latest('centers'):.4f}",
-            f"  bulk plateau (blue) {self.phi.latest('bulk'):.4f}",
-            f"log10 E_kin/(N m g d), plot {elo:.1f}..{ehi:.1f}:",
-            f"  translational + rotational (green) {self.energy.latest('log10_ratio'):.2f}",
-        ]
+    # ---- the image --------------------------------------------------------------------------------
+    def image(self, width: int, height: int, now: float | None = None) -> np.ndarray:
+        """(height, width, 4) uint8 RGBA: the axes (drawn again when a panel's limits or the
+        panels change, at most ``draw_share`` of the wall time) with the curves now."""
+        import matplotlib
+
+        now = time.perf_counter() if now is None else now
+        names = self.panels()
+        key = (width, height, tuple(names), len(self.msd))
+        with matplotlib.rc_context(STYLE):
+            stale = self._figure is None or self._figure[0] != key
+            if not stale and now >= self._next_draw:
+                stale = any(self._wanted_limits(n, self._limits.get(n)) != self._limits.get(n) for n in names)
+            if stale:
+                t0 = time.perf_counter()
+                self._draw_axes(key, names)
+                self.draw_cost = time.perf_counter() - t0
+                self.draws += 1
+                if self.draw_share > 0:
+                    self._next_draw = now + self.draw_cost / self.draw_share
+            _, fig, axes, lines, background = self._figure
+            fig.canvas.restore_region(background)
+            for name in names:
+                for line, (x, y) in zip(lines[name], self.curves(name)):
+                    line.set_data(x, y)
+                    axes[name].draw_artist(line)
+            return np.asarray(fig.canvas.buffer_rgba()).copy()
+
+    def _draw_axes(self, key, names) -> None:
+        from matplotlib.backends.backend_agg import FigureCanvasAgg
+        from matplotlib.figure import Figure
+
+        width, height = key[:2]
+        if self._figure is not None and self._figure[0][:3] == key[:3]:
+            fig, axes = self._figure[1], self._figure[2]
+        else:
+            dpi = 100.0
+            fig = Figure(figsize=(width / dpi, height / dpi), dpi=dpi, facecolor="white")
+            FigureCanvasAgg(fig)
+            grid = fig.subplots(len(names), 1, squeeze=False)[:, 0]
+            fig.subplots_adjust(left=0.19, right=0.97, top=0.99, bottom=0.045, hspace=0.6)
+            axes = dict(zip(names, grid))
+        lines = {}
+        for name in names:
+            ax = axes[name]
+            ax.clear()
+            self._limits[name] = self._wanted_limits(name, None if self._figure is None else self._limits.get(name))
+            lines[name] = self._decorate(ax, name)
+            xlim, ylim = self._limits[name]
+            ax.set_xlim(*xlim)
+            ax.set_ylim(*ylim)
+        fig.canvas.draw()
+        self._figure = (key, fig, axes, lines, fig.canvas.copy_from_bbox(fig.bbox))
+
+    def _decorate(self, ax, name: str) -> list:
+        """The labels, scales and legend of a panel; returns its (animated, empty) lines."""
+
+        def line(**kw):
+            artist, = ax.plot([], [], animated=True, **kw)
+            return artist
+
+        def time_axis():
+            ax.set_xlabel(TIME_LABEL, labelpad=1)
+            for t in self.marks:
+                ax.axvline(t, color="0.55", lw=0.6, ls=":")
+            ax.ticklabel_format(axis="x", style="plain", useOffset=False)
+
+        if name == "phi":
+            out = [line(color=CENTERS_COLOR, label="centres' box (paper)"), line(color=BULK_COLOR, label="bulk plateau")]
+            ax.set_ylabel("packing fraction φ")
+            time_axis()
+        elif name == "energy":
+            out = [line(color=ENERGY_COLOR, label="translational + rotational")]
+            ax.set_yscale("log")
+            ax.set_ylabel("E_kin / (N m g₀ d)")
+            time_axis()
+        elif name == "msd":
+            shades = _shades(len(self.msd))
+            out = [line(color=shades[k], marker=".", ms=2, label=f"t_w = {tw:g} s") for k, (tw, _, _) in enumerate(self.msd)]
+            ax.set_xscale("log")
+            ax.set_yscale("log")
+            ax.set_xlabel("lag τ [s]", labelpad=1)
+            ax.set_ylabel("MSD ⟨Δr²⟩ / d²")
+            if not self.msd:
+                ax.text(0.5, 0.5, "the record's on-the-fly (r)MSD:\nonce shaking", ha="center", va="center",
+                        transform=ax.transAxes, color="0.4")
+        elif name == "profile":
+            out = [line(color=BULK_COLOR, label="latest state")]
+            if len(self.intruder):
+                out.append(line(color=INTRUDER_COLOR, lw=0.8, ls="--", label="intruder's centre"))
+            ax.set_xlabel("solid fraction φ(z)", labelpad=1)
+            ax.set_ylabel("height z / d")
+        elif name == "intruder":
+            out = [line(color=INTRUDER_COLOR, label="intruder's centre"), line(color="0.45", ls="--", label="bed's top")]
+            ax.set_ylabel("height z / d")
+            time_axis()
+        else:
+            key = name.split(":", 1)[1]
+            out = [line(color=USER_COLOR, label=key)]
+            unit = self.units.get(key, "")
+            ax.set_ylabel(f"{key} [{unit}]" if unit else key)
+            time_axis()
+        if out:
+            ax.legend(handles=out, loc="upper left" if name == "msd" else "best", ncol=2 if name == "msd" else 1)
+        return out
+
+
+def _shades(n: int) -> list:
+    """n blues, light (early waiting times) to dark (late), as the paper's figures."""
+    from matplotlib import colormaps
+
+    cmap = colormaps["Blues"]
+    return [cmap(0.45 + 0.5 * k / max(1, n - 1)) for k in range(max(1, n))]
