@@ -75,8 +75,10 @@ class LiveRun(Run):
 
     @property
     def step(self) -> int:
-        """The shaking step reached."""
-        return int(self.sim.shaking_steps)
+        """The shaking step recorded to (the end once :meth:`finish` wrote it, wherever the
+        Simulation went on to)."""
+        end = getattr(self, "_end_step", None)
+        return int(self.sim.shaking_steps) if end is None else end
 
     @property
     def finished(self) -> bool:
@@ -150,7 +152,8 @@ class LiveRun(Run):
         """At the end of the record: the complete checkpoint and the last line of log.txt."""
         self.checkpoint()
         self._done = True
-        self.log(f"done: shaking step {self.step} (t = {self.sim.shaking_time:.6g} s)"
+        self._end_step = int(self.sim.shaking_steps)
+        self.log(f"done: shaking step {self.step} (t = {self.step * self.plan.dt:.6g} s)"
                  + (f", stopped by a callback: {self._stop_request}" if self._stop_request else ""))
 
     def close(self) -> None:

@@ -683,10 +683,13 @@ class Lab:
         record_code(path, self.hooks.records)  # hooks added since the record began
         with open(os.path.join(path, "sandbox.toml"), "w", encoding="utf-8") as fh:
             fh.write(f"# the settings of the sandbox at shaking t = {self.sim.shaking_time:.6f} s "
+                     f"(the record's step {self.record.step}) "
                      f"(the preset {self.name} with every change; its log: sandbox_log.txt)\n")
             fh.write(self.settings.to_toml())
         self.saved.append(path)
-        self.note(f"saved as run {path} at shaking step {self.record.step} (continue with: taichigran resume {path})")
+        complete = " (complete)" if self.record.finished else ""
+        self.note(f"saved as run {path} at shaking step {self.record.step}{complete} "
+                  f"(continue with: taichigran resume {path})")
         with open(os.path.join(path, "sandbox_log.txt"), "w", encoding="utf-8") as fh:
             for change in self.changes:
                 fh.write(change.line() + "\n")

@@ -248,7 +248,7 @@ class SandboxWindow:
 
     def sphere_at(self, x: float, y: float) -> int | None:
         """The id of the visible sphere under the cursor (fractions, y up), or None."""
-        frame, keep = self._last_frame
+        frame, keep, _ = self._last_frame
         width, height = self.window.get_window_shape()
         origin, direction = view.click_ray(self.camera, x * width, (1.0 - y) * height, width, height)
         return view.first_hit(origin, direction, frame.position, frame.radius, keep)

@@ -19,7 +19,7 @@ import pytest
 from support.run_cases import h5_tree
 
 TINY = ["--set", "particles.count=60", "--set", "box.size=[0.0008, 0.0008, 0.0008]", "--set", "run.threads=1",
-        "--set", "shaking.duration=0.004", "--set", "output.frame_interval=0.0005",
+        "--set", "shaking.duration=0.01", "--set", "output.frame_interval=0.0005",
         "--set", "output.observable_interval=0.0002", "--set", "output.msd_waiting_times=[0.0, 0.001]",
         "--set", "output.msd_per_particle_lags=[0.0005]", "--set", "output.analyze=false"]
 SIZE = (800, 500)
@@ -137,8 +137,10 @@ def test_the_window_answers_keys_and_clicks_and_hands_its_record_to_a_run(xvfb_d
         sb.key("i", "intruder: diameter 3 d", timeout=300)
         sb.wait_for("the record began again", 300)
         first = sb.key("w", "saved as run")
+        assert "(complete)" not in first
         sb.wait_for("the record is complete", 600)
         second = sb.key("w", "saved as run")
+        assert "at shaking step 10000 (complete)" in second
         sb.key("Escape", "sandbox closed")
         assert sb.proc.wait(timeout=60) == 0
     finally:
@@ -183,8 +185,8 @@ def test_the_console_changes_a_parameter_of_the_running_simulation(xvfb_display,
         sb.proc.stdin.write("sim.set_shaking(frequency=55.0)\n")
         sb.proc.stdin.write("print('frequency now', sim.motion.parameters()['frequency'], cfg.shaking.frequency)\n")
         sb.proc.stdin.flush()
-        assert "frequency now 55.0 55.0" in sb.wait_for("frequency now", 300)
-        sb.wait_for("console: shaking.frequency 100.0 -> 55.0", 10)  # and it is in the sandbox log
+        sb.wait_for("console: shaking.frequency 100.0 -> 55.0", 300)  # entered in the sandbox log
+        assert "frequency now 55.0 55.0" in sb.wait_for("frequency now", 60)
         sb.proc.stdin.close()  # Ctrl-D: the shell closes, the window goes on
         sb.wait_for("console closed; the window goes on")
         sb.key("Escape", "sandbox closed")
