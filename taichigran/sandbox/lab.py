@@ -176,7 +176,8 @@ class Lab:
 
     # ---- the run of the protocol --------------------------------------------------------------
     def reset(self, cfg=None) -> None:
-        """A new Simulation from the preset (or ``cfg``): the spheres inserted, settling."""
+        """A new Simulation from the preset (or ``cfg``): the spheres inserted, settling; with
+        ``initial.from``, its state, shaking at once (as ``taichigran run`` does)."""
         from ..engine.simulation import Simulation
         from ..scripting.hooks import load_hooks
 
@@ -188,13 +189,26 @@ class Lab:
             self._time0 += self.sim.time
             self.sim.close()
             self.sim = None
-        self.sim = Simulation(self.preset, extra_forces=self.hooks.extra_forces())
-        protocol.insert_particles(self.sim)
         self.phase = "settling"
         self.intruder = None
         self.message = ""
-        self.note(f"{self.name}: {self.sim.n} spheres inserted in a "
-                  f"{' x '.join(f'{v * 1e3:.3g}' for v in self.sim.box)} mm box")
+        box = " x ".join(f"{v * 1e3:.3g}" for v in self.preset.box.size)
+        if not self.preset.initial.source:
+            self.sim = Simulation(self.preset, extra_forces=self.hooks.extra_forces())
+            protocol.insert_particles(self.sim)
+            self.note(f"{self.name}: {self.sim.n} spheres inserted in a {box} mm box")
+            return
+        from ..run.initial import load_initial_state
+
+        cfg = self.preset.replace({"initial.from": os.path.abspath(os.path.expanduser(self.preset.initial.source))})
+        self.sim = Simulation(cfg, extra_forces=self.hooks.extra_forces())
+        s = load_initial_state(cfg, self.sim.motion)
+        self.sim.close()
+        self.sim = Simulation(cfg, extra_forces=self.hooks.extra_forces(), radii=s.radius)  # its spheres' sizes
+        self.sim.set_state(position=s.position, velocity=s.velocity, angular_velocity=s.angular_velocity,
+                           radius=s.radius, orientation=s.orientation)
+        self.note(f"{self.name}: {self.sim.n} spheres in a {box} mm box from initial.from: {s.description}")
+        self.start_shaking()  # as a run does: the state is a bed to shake
 
     def advance(self, steps: int) -> int:
         """Step ``steps`` time steps (recording them while a record runs); while settling, start

@@ -57,6 +57,9 @@ SHAKING_SLIDERS = {"amplitude": ("A [um]", 1e6, (0.0, 60.0)), "frequency": ("f [
                    "amplitude2": ("A2 [um]", 1e6, (0.0, 60.0)), "frequency2": ("f2 [Hz]", 1.0, (10.0, 600.0)),
                    "tap_duration": ("tap [ms]", 1e3, (0.5, 20.0)), "tap_period": ("period [ms]", 1e3, (1.0, 200.0))}
 VIDEO_FPS = 10.0
+#: the closing line's speeds leave out the first redraws while shaking (the kernels compile at
+#: the first steps, and the steps per redraw adapt)
+SUMMARY_SKIP = 3
 
 
 def has_display() -> bool:
@@ -153,7 +156,8 @@ class SandboxWindow:
         self.draw_time = 0.0
         self.rate = 0.0
         self.fps = 0.0
-        self.stats = {"frames": 0, "steps": 0, "step_time": 0.0, "draw_time": 0.0, "wall": 0.0}
+        self._frame_steps = 0
+        self.shaking_frames: list = []  # (steps, step time, draw time, wall time) of each redraw while shaking
         self._want_shot = False
         self._press = None
         self._drag = None
@@ -358,9 +362,7 @@ class SandboxWindow:
         elapsed = time.perf_counter() - t0
         self.step_time = elapsed
         self.rate = done / max(elapsed, 1e-9)
-        if self.lab.phase == "shaking" and done:
-            self.stats["steps"] += done
-            self.stats["step_time"] += elapsed
+        self._frame_steps = done if self.lab.phase == "shaking" else 0
         if not self.fixed_steps and done:
             target = max(1 / 30, 4.0 * self.draw_time)
             factor = min(max(target / max(elapsed, 1e-9), 0.5), 2.0)
@@ -576,10 +578,8 @@ class SandboxWindow:
                     self.draw_time = now - t_draw
                     self.fps = 1.0 / max(now - t_frame, 1e-9)
                     self.frames += 1
-                    if lab.phase == "shaking" and not self.paused:
-                        self.stats["frames"] += 1
-                        self.stats["draw_time"] += self.draw_time
-                        self.stats["wall"] += now - t_frame
+                    if lab.phase == "shaking" and not self.paused and self._frame_steps:
+                        self.shaking_frames.append((self._frame_steps, self.step_time, self.draw_time, now - t_frame))
                     if self.max_frames and self.frames >= self.max_frames:
                         break
             finally:
@@ -594,13 +594,15 @@ class SandboxWindow:
         return 0
 
     def summary(self, wall: float) -> str:
-        """The closing line: frames, and while shaking the frame rate, the steps per second and
-        the share of the wall time spent drawing."""
-        s = self.stats
+        """The closing line: frames, and while shaking (after the first :data:`SUMMARY_SKIP`
+        redraws) the frame rate, the steps per second and the share of the wall time drawing."""
         line = f"sandbox closed after {self.frames} frames ({wall:.0f} s)"
-        if s["frames"] and s["wall"] > 0:
-            line += (f"; while shaking: {s['frames'] / s['wall']:.2f} frames/s, "
-                     f"{s['steps'] / max(s['step_time'], 1e-9):,.0f} steps/s stepping, "
-                     f"{s['steps'] / s['wall']:,.0f} steps/s overall, drawing {100 * s['draw_time'] / s['wall']:.0f}% "
-                     f"of the wall time (N = {self.lab.sim.n}, {self.size[0]}x{self.size[1]})")
+        frames = self.shaking_frames[SUMMARY_SKIP:]
+        if frames:
+            steps, step_time, draw_time, total = (sum(f[k] for f in frames) for k in range(4))
+            line += (f"; while shaking ({len(frames)} redraws after the first {SUMMARY_SKIP}): "
+                     f"{len(frames) / total:.2f} frames/s, {steps / max(step_time, 1e-9):,.0f} steps/s stepping, "
+                     f"{steps / total:,.0f} steps/s overall, drawing {100 * draw_time / total:.0f}% of the wall time, "
+                     f"{draw_time / len(frames):.3f} s a redraw (N = {self.lab.sim.n}, {self.size[0]}x{self.size[1]}, "
+                     f"{getattr(self, 'drawn', 0)} spheres drawn)")
         return line
