@@ -90,10 +90,11 @@ class LiveRun(Run):
         """The reason a callback gave to stop (``ctx.stop``), or None."""
         return self._stop_request
 
-    def advance(self, steps: int) -> int:
+    def advance(self, steps: int, deadline: float | None = None) -> int:
         """Step up to ``steps`` time steps, acting at every event step on the way (frames,
-        observables, (r)MSD, hooks); fewer at the end of the record or when a callback asks to
-        stop. Returns the steps done."""
+        observables, (r)MSD, hooks); fewer at the end of the record, when a callback asks to
+        stop, or at the first event after ``deadline`` (a ``time.perf_counter()`` value: a
+        caller that must come back in time). Returns the steps done."""
         start = step = self.step
         target = min(start + max(0, int(steps)), self.plan.shake_steps)
         while step < target and self._stop_request is None:
@@ -101,6 +102,8 @@ class LiveRun(Run):
             self.sim.step(nxt - step)
             step = self.step
             self._events(step)
+            if deadline is not None and time.perf_counter() > deadline:
+                break
         return step - start
 
     def checkpoint(self) -> None:

@@ -210,18 +210,19 @@ class Lab:
         self.note(f"{self.name}: {self.sim.n} spheres in a {box} mm box from initial.from: {s.description}")
         self.start_shaking()  # as a run does: the state is a bed to shake
 
-    def advance(self, steps: int) -> int:
-        """Step ``steps`` time steps (recording them while a record runs); while settling, start
+    def advance(self, steps: int, deadline: float | None = None) -> int:
+        """Step ``steps`` time steps (recording them while a record runs: then fewer when its
+        events pass ``deadline``, a ``time.perf_counter()`` value); while settling, start
         shaking once the bed is at rest. Returns the steps done (a failure: 0, with ``message``)."""
         steps = max(1, int(steps))
         try:
             if self.recording:
-                done = self.record.advance(steps)
+                done = self.record.advance(steps, deadline)
                 if self.record.finished:
                     self._finish_record()
-                if done < steps and self.record.stop_request is None:
-                    self.sim.step(steps - done)  # after the record's end: on, unrecorded
-                    done = steps
+                    if done < steps and self.record.stop_request is None:
+                        self.sim.step(steps - done)  # after the record's end: on, unrecorded
+                        done = steps
             else:
                 self.sim.step(steps)
                 done = steps
@@ -548,7 +549,7 @@ class Lab:
         if spheres.n < 1:
             self.refuse("that would leave no spheres")
             return False
-        cfg = self.settings.replace({"particles.count": spheres.n})
+        cfg = self.settings.replace({"particles.count": spheres.n, "initial.from": ""})  # these spheres are no file's
         if cfg.shaking.kind == TAP_KIND:
             cfg = cfg.replace({"shaking.tap_start": NO_TAP})  # the new clock starts with no tap due
         try:

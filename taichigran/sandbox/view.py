@@ -10,7 +10,8 @@ top-left corner).
 A software renderer (Mesa's lavapipe) shades every pixel of every sphere drawn, hidden or not:
 its time grows with the spheres' area on screen, most of them inside the bed.
 :func:`front_layer` keeps the spheres that may be seen: those within a few diameters of the
-nearest sphere along their line of sight, on a coarse grid of the image.
+nearest sphere surface around their line of sight, on a grid of the image whose cells are a
+sphere's projected radius (a sphere covers its centre's cell and the eight around it).
 """
 
 from __future__ import annotations
@@ -104,7 +105,10 @@ def front_layer(position, radius, camera: Camera, width: int, height: int, candi
     key = (ij[:, 1] + 1) * nx + ij[:, 0] + 1
     cells = int(key.max()) + nx + 2
     nearest = np.full(cells, np.inf)
-    np.minimum.at(nearest, key, depth - r)  # the nearest sphere surface in each cell
-    limit = nearest[key] + FRONT_DEPTH * 2.0 * float(np.mean(r))
+    np.minimum.at(nearest, key, depth - r)  # the nearest sphere surface centred in each cell
+    around = nearest.copy()  # a sphere covers the cells around its centre's (a cell is its projected radius)
+    for shift in (-1, 1, -nx, nx, -nx - 1, -nx + 1, nx - 1, nx + 1):
+        around = np.minimum(around, np.roll(nearest, shift))
+    limit = around[key] + FRONT_DEPTH * 2.0 * float(np.mean(r))
     keep[idx] = depth - r <= limit
     return keep

@@ -356,7 +356,8 @@ class SandboxWindow:
     def advance(self) -> None:
         """One redraw's steps; with adaptive steps, the next redraw's count (drawing a fifth of the time)."""
         t0 = time.perf_counter()
-        done = self.lab.advance(self.steps)
+        target = max(1 / 30, 4.0 * self.draw_time)
+        done = self.lab.advance(self.steps, deadline=None if self.fixed_steps else t0 + 2.0 * target)
         if done == 0:
             self.paused = True
         elapsed = time.perf_counter() - t0
@@ -364,9 +365,8 @@ class SandboxWindow:
         self.rate = done / max(elapsed, 1e-9)
         self._frame_steps = done if self.lab.phase == "shaking" else 0
         if not self.fixed_steps and done:
-            target = max(1 / 30, 4.0 * self.draw_time)
             factor = min(max(target / max(elapsed, 1e-9), 0.5), 2.0)
-            self.steps = int(min(max(self.steps * factor, 1), 5_000_000))
+            self.steps = int(min(max(done * factor, 1), 5_000_000))
 
     # ---- drawing --------------------------------------------------------------------------------
     def frame(self, state) -> Frame:
