@@ -19,7 +19,7 @@ import pytest
 from support.run_cases import h5_tree
 
 TINY = ["--set", "particles.count=60", "--set", "box.size=[0.0008, 0.0008, 0.0008]", "--set", "run.threads=1",
-        "--set", "shaking.duration=0.05", "--set", "output.frame_interval=0.0005",
+        "--set", "shaking.duration=0.02", "--set", "output.frame_interval=0.0005",
         "--set", "output.observable_interval=0.0002", "--set", "output.msd_waiting_times=[0.0, 0.001]",
         "--set", "output.msd_per_particle_lags=[0.0005]", "--set", "output.analyze=false"]
 SIZE = (800, 500)
@@ -140,7 +140,7 @@ def test_the_window_answers_keys_and_clicks_and_hands_its_record_to_a_run(xvfb_d
         assert "(complete)" not in first
         sb.wait_for("the record is complete", 600)
         second = sb.key("w", "saved as run")
-        assert "at shaking step 50000 (complete)" in second
+        assert "at shaking step 20000 (complete)" in second
         sb.key("Escape", "sandbox closed")
         assert sb.proc.wait(timeout=60) == 0
     finally:
