@@ -1,7 +1,7 @@
 """The sandbox's frame rate and the steps per second behind it, at N = 1,500 and 20,000, on the
 display at hand (under Xvfb with Mesa's lavapipe: the software renderer of CI).
 
-    python3 docs/sandbox_speed.py [--sizes 1500,20000] [--frames 12] [--window 1280x800]
+    python3 docs/sandbox_speed.py [--sizes 1500,20000] [--frames 30] [--window 1280x800] [--threads 1]
 
 Each size runs ``taichigran sandbox quick`` from a settled bed (``initial.from``: the benchmark's
 settled packing of 1,500 spheres, :func:`taichigran.bench.settled_packing`, as it is, or tiled
@@ -47,7 +47,7 @@ def bed(n: int, folder: str) -> tuple[str, list]:
     cfg = Config().replace({"particles.count": n, "box.size": box})
     mass = cfg.particles.density * 4.0 / 3.0 * np.pi * r**3
     path = os.path.join(folder, f"bed-{n}.data")
-    write_data(path, {"position": x, "radius": r, "mass": mass}, cfg, shaking=False)
+    write_data(path, {"position": x, "radius": r, "mass": mass}, cfg, box=np.array([[0.0, b] for b in box]))
     return path, box
 
 
@@ -63,8 +63,10 @@ def xvfb():
 def main(argv=None) -> int:
     p = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     p.add_argument("--sizes", default="1500,20000")
-    p.add_argument("--frames", type=int, default=12, help="redraws while shaking, after the first three")
+    p.add_argument("--frames", type=int, default=30, help="redraws while shaking, after the first three")
     p.add_argument("--window", default="1280x800")
+    p.add_argument("--threads", type=int, default=1,
+                   help="run.threads (default 1: on a host busy with other work, two spinning workers stall each other)")
     args = p.parse_args(argv)
     server = None
     env = dict(os.environ)
@@ -76,6 +78,7 @@ def main(argv=None) -> int:
             path, box = bed(n, folder)
             cmd = [sys.executable, "-m", "taichigran.cli", "sandbox", "quick", "--set", f"initial.from={path}",
                    "--set", f"particles.count={n}", "--set", f"box.size=[{box[0]!r}, {box[1]!r}, {box[2]!r}]",
+                   "--set", f"run.threads={args.threads}",
                    "--size", args.window, "--frames", str(args.frames + SUMMARY_SKIP),
                    "--out", os.path.join(folder, f"out-{n}")]
             proc = subprocess.run(cmd, env=env, capture_output=True, text=True)

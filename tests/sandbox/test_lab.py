@@ -117,6 +117,32 @@ def test_the_consoles_statements_run_between_steps_and_its_changes_are_logged(tm
         lab.drain()
         ok, exc = failed.get_nowait()
         assert not ok and isinstance(exc, ZeroDivisionError)
+        # another motion kind from the console: the same record, the keys of the kind from A and f
+        step = lab.record.step
+        run_statement(lab, console, 'sb.set_motion("two-frequency")')
+        s = lab.settings.shaking
+        assert s.kind == "two-frequency" and (s.amplitude2, s.frequency2) == (1.5e-5, 110.0)
+        assert lab.record.step == step and lab.record.sim is lab.sim and "motion: sine -> two-frequency" in lab.changes[-1].text
+        # poured spheres fall in from above the bed: a new record of N + 12
+        n, top = lab.sim.n, _top(lab)
+        assert lab.pour(12) and lab.sim.n == n + 12 and lab.record.step == 0
+        z = lab.sim.get_state()["position"][n:, 2] - lab.sim.get_state()["container_offset_vector"][2]
+        assert np.all(z > top) and "poured 12 spheres" in " ".join(c.text for c in lab.changes[-3:])
     finally:
         console.close()
         lab.close()
+
+
+def _top(lab):
+    s = lab.sim.get_state()
+    return float(np.max(s["position"][:, 2] + s["radius"]) - s["container_offset_vector"][2])
+
+
+def run_statement(lab, console, text):
+    """Run one console statement as the shell does: queued, run by the stepping thread's drain."""
+    compiled = console.shell.compile(text, "<test>", "exec")
+    answer = threading.Thread(target=console.shell.runcode, args=(compiled,))
+    answer.start()
+    while answer.is_alive():
+        lab.advance(20)
+        lab.drain()
