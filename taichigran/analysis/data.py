@@ -20,7 +20,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ..errors import InputError
+from ..errors import InputError, first_line
 from ..model.box import Box
 from ..model.msd import MSDResults
 
@@ -237,11 +237,6 @@ class RunData:
         return f"RunData({self.path!r})"
 
 
-def _one_line(exc) -> str:
-    text = str(exc).strip().splitlines()
-    return text[0] if text else type(exc).__name__
-
-
 def _load_config(directory: str, text_from_file):
     from ..config import config_from_toml
 
@@ -257,7 +252,7 @@ def _load_config(directory: str, text_from_file):
     try:
         return config_from_toml(text, path)
     except InputError as exc:
-        raise InputError(f"bad run configuration in {directory}: {_one_line(exc)}") from None
+        raise InputError(f"bad run configuration in {directory}: {first_line(exc)}") from None
 
 
 def _at_steps(series, steps):
@@ -295,8 +290,11 @@ def frames_from_lammps_dump(path, dt: float | None = None, time_origin_step: int
         raise InputError(f"LAMMPS dump {path}: the number of atoms changes between snapshots")
     steps = np.array([int(s["step"]) for s in snapshots], dtype=np.int64)
     if dt is None:
-        if not all("time" in s for s in snapshots):
-            raise InputError(f"LAMMPS dump {path} has no ITEM: TIME; give the time step dt [s]")
+        missing = sum("time" not in s for s in snapshots)
+        if missing:
+            which = "" if missing == len(snapshots) else f" in {missing} of its {len(snapshots)} snapshots"
+            raise InputError(f"LAMMPS dump {path} has no ITEM: TIME{which}: its times need the LAMMPS time step "
+                             "dt [s] (taichigran analyze --dt SECONDS)")
         times = np.array([float(s["time"]) for s in snapshots])
     else:
         if not dt > 0:

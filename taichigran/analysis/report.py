@@ -28,7 +28,7 @@ Choices made here (all recorded in summary.json under "parameters" and "notes"):
   lag and window actually used label the figure and are written to the summary;
 - the plateau MSD is the MSD where the local exponent is smallest, at the latest waiting time;
 - the velocity-field figure subtracts the affine motion, each frame's mean particle velocity
-  (MODEL.md section 7, the paper's Fig. 5a), averaged over the last ``field_frames`` frames;
+  (docs/model.md section 7: figures, the paper's Fig. 5a), averaged over the last ``field_frames`` frames;
   :class:`~.fields.VelocityField` subtracts the container velocity by default (section 6);
 - predicted DWS curves use the backscattering geometry by default (see :mod:`.dws`).
 """
@@ -41,6 +41,7 @@ import os
 import numpy as np
 
 from ..errors import InputError
+from ..io.files import written
 from .dump import DumpRun
 from .dws import DWS
 from .ensemble import EnsembleAverage
@@ -48,7 +49,7 @@ from .experiment import ratios_at_experiment_lags, read_experiment_csv
 from .exponents import lindemann_msd
 from .figure_choice import FIGURE_FILES, FIGURES, draw_figures
 from .grouping import DEFINITIONS, ensembles, load_run
-from .summary import finite_or_none, fixed_lag, summarize
+from .summary import PHI_AXIS_DEFINITION, finite_or_none, summarize
 
 __all__ = ["analyze", "FIGURES", "FIGURE_FILES", "DEFINITIONS", "DEFAULT_DWS"]
 
@@ -72,7 +73,7 @@ def analyze(run_dirs, out_dir=None, figures="all", msd_lag: float = 0.1, fit_win
     files, :mod:`.experiment`) drawn on Figs. 1 and 3, with MSD_sim/MSD_exp and rMSD/MSD_exp at
     the experiment's lags in each group's "experiment"; track: ``track(items, description)``
     iterates over the runs read, the ensembles summarized and the figures drawn, showing the
-    progress (such as :func:`taichigran.run.progress.track`; default plain iteration)."""
+    progress (such as :func:`taichigran.ui.track`; default plain iteration)."""
     if isinstance(run_dirs, (str, os.PathLike, DumpRun)):
         run_dirs = [run_dirs]
     run_dirs = [p if isinstance(p, DumpRun) else os.fspath(p) for p in run_dirs]
@@ -106,13 +107,12 @@ def analyze(run_dirs, out_dir=None, figures="all", msd_lag: float = 0.1, fit_win
     groups = ensembles(runs)
     diameter = next((r.diameter for r in runs if r.diameter), None)
     lind = lindemann_msd(diameter) if diameter else None
-    lag_used = fixed_lag(runs, msd_lag, notes)
-    results = [summarize(i, g, averager, lag_used, fit_window, dws_model, notes)
+    results = [summarize(i, g, averager, msd_lag, fit_window, dws_model, notes)
                for i, g in track(list(enumerate(groups)), "ensembles")]
     if "msd" in experiment:
         for r in results:
             r.summary["experiment"] = _experiment_ratios(experiment["msd"], r)
-    written, skipped = draw_figures(wanted, results, groups, out_dir, lind, lag_used, fit_window, dws_model,
+    written, skipped = draw_figures(wanted, results, groups, out_dir, lind, msd_lag, fit_window, dws_model,
                                     field_frames, field_bins, notes, experiment=experiment,
                                     field_steps=None if field_steps is None else int(field_steps), track=track)
     notes = list(dict.fromkeys(notes))  # unique, in order
@@ -124,9 +124,9 @@ def analyze(run_dirs, out_dir=None, figures="all", msd_lag: float = 0.1, fit_win
         "groups": [r.summary for r in results],
         "figures": {"written": written, "skipped": skipped},
         "parameters": {
-            "msd_lag_requested": msd_lag,
-            "msd_lag": lag_used,
-            "fit_window_requested": list(fit_window),
+            "msd_lag": msd_lag,
+            "fit_window": list(fit_window),
+            "phi_axis_definition": PHI_AXIS_DEFINITION,
             "error": error,
             "lindemann_msd": lind,
             "field_steps": field_steps,
@@ -136,16 +136,21 @@ def analyze(run_dirs, out_dir=None, figures="all", msd_lag: float = 0.1, fit_win
         },
         "notes": notes,
     }
-    with open(os.path.join(out_dir, "summary.json"), "w") as fh:
-        json.dump(_jsonable(summary), fh, indent=2)
+    _write_json(os.path.join(out_dir, "summary.json"), summary)
     if len(results) > 1:  # a summary.json per ensemble too: ensembles/NN_LABEL/summary.json
         for i, r in enumerate(results):
             folder = os.path.join(out_dir, "ensembles", f"{i:02d}_{_slug(r.summary['label'])}")
             os.makedirs(folder, exist_ok=True)
             one = {**summary, "runs": r.summary["runs"], "n_runs": r.summary["n_runs"], "groups": [r.summary]}
-            with open(os.path.join(folder, "summary.json"), "w") as fh:
-                json.dump(_jsonable(one), fh, indent=2)
+            _write_json(os.path.join(folder, "summary.json"), one)
     return _jsonable(summary)
+
+
+def _write_json(path: str, data: dict) -> None:
+    """``path`` whole or not at all (a full disk: a WriteError naming it, the old file kept)."""
+    with written(path) as tmp:
+        with open(tmp, "w") as fh:
+            json.dump(_jsonable(data), fh, indent=2)
 
 
 def _experiment_ratios(curve, result) -> dict | None:

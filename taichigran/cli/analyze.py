@@ -5,6 +5,7 @@ from __future__ import annotations
 import os
 
 from ..errors import ExitCode, InputError
+from .common import numbers
 
 NAME = "analyze"
 HELP = "figures and summary.json from run directories"
@@ -42,7 +43,9 @@ def add_arguments(p) -> None:
                    help="measured MSD(lag) drawn on Fig. 3, ratios in summary.json: a CSV file with the header lag_s,msd_m2 (SI units)")
     d = p.add_argument_group("LAMMPS dumps", "a dump has no container motion and no recorded observables: the "
                              "packing fractions and the MSD are computed from its snapshots")
-    d.add_argument("--dt", type=float, default=None, metavar="S", help="the LAMMPS time step [s] (required for dumps)")
+    d.add_argument("--dt", type=float, default=None, metavar="S",
+                   help="the LAMMPS time step [s]: times = (step - first step) dt (default: the dump's ITEM: TIME; "
+                        "needed for a dump without it)")
     d.add_argument("--amplitude", type=float, default=None, metavar="M",
                    help="container motion w = A sin(2 pi f t + phase): A [m] (default: w from the dump's box zlo)")
     d.add_argument("--frequency", type=float, default=None, metavar="HZ", help="f [Hz] of the container motion")
@@ -65,7 +68,7 @@ def dws_parameters(args) -> dict:
 
 
 def run(args) -> int:
-    from ..run.progress import track
+    from ..ui import track
     from ..sweep.analysis import expand_run_dirs
 
     paths = expand_run_dirs(args.run_dirs)
@@ -91,27 +94,15 @@ def is_dump(path) -> bool:
     return os.path.isfile(path) and file_kind(path) == "dump"
 
 
-def _numbers(text, option, count=None):
-    try:
-        values = [float(v) for v in text.split(",") if v.strip()]
-    except ValueError:
-        raise InputError(f"{option} expects comma-separated numbers, got {text!r}") from None
-    if count is not None and len(values) != count:
-        raise InputError(f"{option} expects {count} numbers, got {len(values)}")
-    return values
-
-
 def dump_run(path, args):
     """The :class:`~taichigran.analysis.dump.DumpRun` of a dump file from the dump options."""
     from ..analysis.dump import DumpRun, SinusoidalMotion
 
-    if args.dt is None:
-        raise InputError(f"{path} is a LAMMPS dump: give its time step with --dt SECONDS")
     if (args.amplitude is None) != (args.frequency is None):
         raise InputError("the container motion needs both --amplitude and --frequency")
     motion = None if args.amplitude is None else SinusoidalMotion(args.amplitude, args.frequency, args.phase)
-    box = None if args.box is None else _numbers(args.box, "--box", 6)
-    tws = None if args.waiting_times is None else _numbers(args.waiting_times, "--waiting-times")
+    box = None if args.box is None else numbers(args.box, "--box", count=6)
+    tws = None if args.waiting_times is None else numbers(args.waiting_times, "--waiting-times")
     return DumpRun(path, dt=args.dt, motion=motion, box=box, waiting_times=tws)
 
 
@@ -122,7 +113,7 @@ def analyze_and_report(run_dirs, quiet: bool = False, **options) -> int:
     where absent)."""
     from ..analysis.report import analyze
     from ..io.run_files import check_run_directory
-    from ..run.progress import track
+    from ..ui import track
 
     for path in run_dirs:
         if isinstance(path, str):

@@ -119,7 +119,7 @@ def _call_hook(label, func, ctx, params):
         return func(ctx, **params)
     except HookError:
         raise
-    except Exception as exc:
+    except (Exception, SystemExit) as exc:  # sys.exit() in user code ends no run: ctx.stop() does
         raise HookError(f"{label} raised {type(exc).__name__} at shaking step {ctx.step}: {exc}") from exc
 
 
@@ -154,8 +154,12 @@ class RecordObservable(Operation):
         last = self.writer.last_user_observable_step(self.name)
         if last is not None and last >= ctx.step:
             return
-        self.latest = self.evaluate(ctx)
-        self.writer.write_user_observable(self.name, ctx.step, ctx.time, self.latest)
+        value, shape = self.evaluate(ctx), self.writer.user_observable_shape(self.name)
+        if value.shape != shape:
+            raise HookError(f"{self.label} returned an array of shape {value.shape} at shaking step {ctx.step}, "
+                            f"not the shape {shape} of its first value")
+        self.latest = value
+        self.writer.write_user_observable(self.name, ctx.step, ctx.time, value)
 
 
 class RunCallback(Operation):

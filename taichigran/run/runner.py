@@ -35,7 +35,6 @@ from __future__ import annotations
 
 import contextlib
 import json
-import math
 import os
 import signal
 import threading
@@ -45,13 +44,14 @@ from dataclasses import dataclass
 import numpy as np
 
 from .. import __version__
-from ..analysis.packing import UNDEFINED_REASONS
+from ..model.packing import REPORT_ORDER, report_text
 from ..config import Config, config_from_toml
-from ..errors import ExitCode, InputError, SimulationError
+from ..errors import ExitCode, InputError, SimulationError, WriteError
 from .directory import RunDirectoryLock, check_output_dir, load_run_config, prepare_output_dir, record_code
 from .plan import Plan, record_throughput
 from .operations import HookError, RecordObservable, RunCallback
-from .progress import COMPILING, Progress, RunLog
+from ..ui import COMPILING, Progress
+from .log import RunLog
 from .user_code import UserCode
 from ..model.shaking import describe as describe_motion
 
@@ -121,7 +121,10 @@ class Run:
         if cfg.initial.source:
             cfg = cfg.replace({"initial.from": os.path.abspath(os.path.expanduser(cfg.initial.source))})
         plan = Plan.from_config(cfg)
+        plan.check_memory()
         stability.check_time_step(cfg)
+        if not cfg.initial.source:
+            stability.check_time_step(cfg.settling_config())  # settle.xmu / settle.wall_xmu
         from ..engine.simulation import Simulation
         from ..scripting.hooks import load_hooks
 
@@ -299,6 +302,7 @@ class Run:
         Raises SimulationError on a blow-up."""
         started = time.monotonic()
         self._started = started
+        self.sim.worker_count.log = self.log  # the engine's changes of its CPU worker count, and why
         try:
             with self._signal_handlers():
                 if not self._fresh and getattr(self, "_complete", False):
@@ -317,6 +321,9 @@ class Run:
                             if self._last_checkpoint_step is not None else "no checkpoint was written yet")
                     self.log(f"interrupted during {where}: {kept}")
                     return RunResult("interrupted", self.directory, int(self.sim.shaking_steps), f"interrupted; {kept}")
+                except WriteError as exc:  # a full disk: the data written so far and the last checkpoint stay
+                    self.progress.stop()
+                    raise SimulationError(self._write_failed(exc)) from None
                 except SimulationError as exc:
                     self.progress.stop()
                     kept = (f"the last good checkpoint (shaking step {self._last_checkpoint_step}) is kept"
@@ -340,6 +347,25 @@ class Run:
             if self.lock is not None:
                 self.lock.release()
 
+    def _write_failed(self, exc: WriteError) -> str:
+        """The one line of a run stopped by a file it could not write (also written to log.txt
+        when there is room), for the SimulationError the CLI turns into exit 3."""
+        if self.writer is not None:
+            try:
+                self.writer.close()  # the trajectory is closed valid and its space reserve given back
+            except WriteError:
+                pass  # it was the checkpoint that failed, and now the trajectory too: it is closed all the same
+        where = f"at shaking t = {self.sim.shaking_time:.6g} s" if self.writer is not None else "before shaking"
+        if self._last_checkpoint_step is not None:
+            k = self._last_checkpoint_step
+            kept = (f"the last good checkpoint (shaking step {k}, t = {k * self.plan.dt:.6g} s) is kept; once there is "
+                    f"room again, continue with: taichigran resume {self.directory}")
+        else:
+            kept = "no checkpoint was written: once there is room again, start the run again with --overwrite"
+        msg = f"{where}: cannot write {exc.filename} ({exc.strerror}); {kept}"
+        self.log(f"stopped {msg}")
+        return msg
+
     def _start(self) -> None:
         """Phases insert + settle (or initial.from), start of shaking, the events at step 0."""
         from ..engine import protocol
@@ -358,22 +384,7 @@ class Run:
                      "(quicker to start, each step slower)")
         self.log(f"output: {self.directory}")
         if self._initial is None:
-            self.progress.start("insert", total=None)
-            t0 = time.monotonic()
-            protocol.insert_particles(sim)
-            self.log(f"insert: {sim.n} particles placed in {time.monotonic() - t0:.2f} s")
-            if self._signal is not None:
-                raise KeyboardInterrupt
-            self.progress.start("settle", total=cfg.settle.max_time, note=COMPILING)
-            t0 = time.monotonic()
-
-            def on_settle(t, ke):
-                self.progress.update(t, t)
-                if self._signal is not None:
-                    raise KeyboardInterrupt  # no consistent state to checkpoint before shaking
-
-            t_settle = protocol.settle(sim, progress=on_settle)
-            self.log(f"settle: at rest after {t_settle:.4g} s simulated ({time.monotonic() - t0:.1f} s wall)")
+            self._prepare()
         else:
             s = self._initial
             sim.set_state(position=s.position, velocity=s.velocity, angular_velocity=s.angular_velocity,
@@ -397,6 +408,52 @@ class Run:
         self._build_operations(radius)
         self._events(0)
         self._checkpoint()
+
+    def _prepare(self) -> None:
+        """Insert and settle (docs/model.md, "Protocol"): in the run's Simulation, or, when
+        settle.xmu / settle.wall_xmu change the friction, in a Simulation of the settling config
+        whose final state (positions, velocities, spins, orientations) the run's one takes over."""
+        from ..engine import protocol
+        from ..engine.simulation import Simulation
+
+        cfg, sim = self.cfg, self.sim
+        settling = cfg.settling_config()
+        other = settling is not cfg
+        if other:
+            self.log(f"settle: with xmu = {settling.contact.xmu:g} / wall {settling.wall.xmu:g} (settle.xmu, "
+                     f"settle.wall_xmu), then shaking with xmu = {cfg.contact.xmu:g} / wall {cfg.wall.xmu:g}")
+            sim = Simulation(settling, extra_forces=self.user_code.hooks.extra_forces())
+        try:
+            self.progress.start("insert", total=None)
+            t0 = time.monotonic()
+            protocol.insert_particles(sim)
+            how = "in the whole box, overlaps relaxed" if cfg.settle.placement == "overlapping" else "without overlap"
+            self.log(f"insert: {sim.n} particles placed {how} in {time.monotonic() - t0:.2f} s")
+            if self._signal is not None:
+                raise KeyboardInterrupt
+            self.progress.start("settle", total=cfg.settle.time or cfg.settle.max_time, note=COMPILING)
+            t0 = time.monotonic()
+
+            def on_settle(t, ke):
+                self.progress.update(t, t)
+                if self._signal is not None:
+                    raise KeyboardInterrupt  # no consistent state to checkpoint before shaking
+
+            t_settle = protocol.settle(sim, progress=on_settle)
+            ke = protocol.kinetic_energy_ratio(sim)
+            if cfg.settle.time > 0:
+                self.log(f"settle: shaking starts after settle.time = {t_settle:.4g} s simulated, kinetic energy "
+                         f"{ke:.3g} m g d per particle ({time.monotonic() - t0:.1f} s wall)")
+            else:
+                self.log(f"settle: at rest after {t_settle:.4g} s simulated, kinetic energy {ke:.3g} m g d per "
+                         f"particle ({time.monotonic() - t0:.1f} s wall)")
+            if other:
+                s = sim.get_state()
+                self.sim.set_state(position=s["position"], velocity=s["velocity"], angular_velocity=s["angular_velocity"],
+                                   radius=s["radius"], orientation=s["orientation"])
+        finally:
+            if other:
+                sim.close()
 
     def _msd_layout(self, radius) -> dict:
         from .msd import MSDAccumulator
@@ -456,7 +513,7 @@ class Run:
                 return self._finish_early(step, started, t_phase, step_phase)
             now = time.monotonic()
             rate = (step - step_phase) / max(now - t_phase, 1e-9)
-            phi = self._observables_op.latest.get("packing_fraction_centers") if self._observables_op else None
+            phi = self._observables_op.latest.get("packing_fraction_core") if self._observables_op else None
             self.progress.update(step, sim.shaking_time, rate=rate, phi=phi)
             if step >= end:
                 break
@@ -472,10 +529,10 @@ class Run:
         msg = f"done: {plan.shake_steps} shaking steps ({self.cfg.shaking.duration:g} s simulated)"
         if step > step_phase:
             msg += f", {(step - step_phase) / max(wall, 1e-9):,.0f} steps/s"
-        if self._observables_op and self._observables_op.latest:
-            phi = self._observables_op.latest["packing_fraction_centers"]
-            msg += f", final packing fraction {phi:.4f}" if math.isfinite(phi) else \
-                f", final packing fraction undefined: {UNDEFINED_REASONS['centers']}"
+        if self._observables_op and self._observables_op.latest:  # every definition, named, the box-independent first
+            latest = self._observables_op.latest
+            msg += "; final packing fraction: " + report_text(
+                {d: latest[f"packing_fraction_{d}"] for d in REPORT_ORDER if f"packing_fraction_{d}" in latest})
         self.log(msg)
         return RunResult("done", self.directory, step, msg)
 

@@ -8,23 +8,19 @@ from taichigran.config import Config
 from taichigran.errors import InputError, SimulationError
 from taichigran.io.checkpoint import load_checkpoint
 from taichigran.io.h5md import TrajectoryReader
+from taichigran.model.packing import REPORT_ORDER, report_text
 from taichigran.run.directory import RunDirectoryLock
 from taichigran.run.runner import Run
 
 from support.quaternions import rotation_matrix
-from support.run_cases import h5_tree
+from support.hdf5 import h5_tree
+from support.tiny_run import tiny_config
 
 
 def tiny(**over) -> Config:
-    """60 spheres in a 0.8 mm box, dt 1e-6 s, 3,000 shaking steps."""
-    base = {
-        "particles.count": 60, "box.size": [8e-4, 8e-4, 8e-4], "run.dt": 1e-6, "run.threads": 1,
-        "shaking.duration": 3e-3, "settle.max_time": 0.2, "output.frame_interval": 5e-4,
-        "output.observable_interval": 2e-4, "output.msd_waiting_times": [0.0, 1e-3],
-        "output.msd_per_particle_lags": [5e-4], "output.checkpoint_every": 0.0, "output.analyze": False,
-    }
-    base.update(over)
-    return Config().replace(base)
+    """The tiny system (support.tiny_run), 3,000 shaking steps."""
+    return tiny_config({"shaking.duration": 3e-3, "output.frame_interval": 5e-4, "output.observable_interval": 2e-4,
+                        "output.msd_waiting_times": [0.0, 1e-3], "output.msd_per_particle_lags": [5e-4], **over})
 
 
 def assert_same_trajectory(a, b):
@@ -42,6 +38,12 @@ def test_resume_equals_uninterrupted_bitwise(tmp_path):
     cfg = tiny()
     a = Run.create(cfg, tmp_path / "A", quiet=True).execute()
     assert a.status == "done" and a.step == 3000
+    # the summary names every packing fraction it gives, the box-independent core first
+    with TrajectoryReader(tmp_path / "A") as tr:
+        last = {d: float(tr.observable(f"packing_fraction_{d}").value[-1]) for d in REPORT_ORDER}
+    assert a.message.endswith("; final packing fraction: " + report_text(last))
+    assert a.message.split("final packing fraction: ")[1].startswith("core ")
+    assert all(f"{d} " in a.message for d in REPORT_ORDER) and a.message in (tmp_path / "A" / "log.txt").read_text()
     stopped = Run.create(cfg, tmp_path / "B", quiet=True).execute(stop_at_step=1100)
     assert stopped.status == "interrupted" and 1100 <= stopped.step < 3000
     ck = load_checkpoint(tmp_path / "B" / "checkpoint.h5")
@@ -203,3 +205,36 @@ def test_blow_up_stops_names_the_particle_and_keeps_the_last_checkpoint(tmp_path
     with TrajectoryReader(tmp_path / "run") as tr:
         assert np.all(np.isfinite(tr.read("position")))
     assert "simulation failed" in (tmp_path / "run" / "log.txt").read_text()
+
+
+def test_the_log_says_when_and_why_the_workers_changed_and_the_trajectory_is_the_same(tmp_path):
+    """A run on a made-up busy machine (two workers 10x slower than one, the load average above
+    the cores) goes on one worker and says so in log.txt; its datasets are bitwise those of a run
+    on two workers throughout."""
+    from taichigran.engine.worker_count import WorkerCount
+
+    class Busy(WorkerCount):
+        def __init__(self):
+            super().__init__(wait_ns=lambda: None, load=lambda: 9.0, cores=2)
+
+        def launched(self, workers, steps, seconds, step, measured=True):
+            super().launched(workers, steps, steps * (1e-4 if workers > 1 else 1e-5), step, measured)
+
+    cfg = tiny(**{"particles.count": 300, "box.size": [1.2e-3, 1.2e-3, 1.2e-3], "settle.ke_threshold": 0.1,
+                  "output.msd_waiting_times": [0.0]})
+    runs = {}
+    for name in ("busy", "fixed"):
+        run = Run.create(cfg, tmp_path / name, quiet=True)
+        assert run.sim.workers == 2
+        if name == "busy":
+            run.sim.worker_count = Busy()
+        else:
+            run.sim.worker_count.adapting = False
+        runs[name] = run
+        assert run.execute().status == "done"
+    changes = runs["busy"].sim.worker_count.changes
+    assert [(c.before, c.after) for c in changes][:1] == [(2, 1)]
+    log = (tmp_path / "busy" / "log.txt").read_text()
+    assert "CPU workers 2 -> 1 at step " in log and "the load average is 9.0 on 2 cores" in log
+    assert "CPU workers" not in (tmp_path / "fixed" / "log.txt").read_text()
+    assert_same_trajectory(tmp_path / "busy" / "trajectory.h5", tmp_path / "fixed" / "trajectory.h5")

@@ -1,4 +1,6 @@
-"""What the commands tell their user while they work: rich progress bars, and a run's ``log.txt``.
+"""What the commands show their user while they work: rich progress bars, a run's progress
+line, and durations and sizes written for people (one module for every package that shows any:
+run, render, sweep, benchmark, cli).
 
 - :class:`Progress`: a run's progress line (on stderr): the phase (insert, settle, shake), the
   simulated time, the steps per second, the live packing fraction (centres' definition), the
@@ -9,8 +11,8 @@
   spinner with the elapsed time where there is no count.
 
 All of them draw nothing when ``quiet`` or when stderr is not a terminal (scripts, logs and
-tests stay clean), unless given a rich Console to draw on. ``log.txt`` in a run directory is
-always written.
+tests stay clean), unless given a rich Console to draw on (a run's ``log.txt``, always written,
+is :class:`taichigran.run.log.RunLog`).
 """
 
 from __future__ import annotations
@@ -18,7 +20,6 @@ from __future__ import annotations
 import contextlib
 import math
 import sys
-import time
 
 #: what the first phase that steps shows until its first update (Taichi compiles the kernels on
 #: their first launch; its offline cache makes later processes quicker)
@@ -38,26 +39,6 @@ def format_seconds(s) -> str:
     return f"{s / 86400:.1f} d"
 
 
-class RunLog:
-    """Append timestamped lines to ``log.txt`` (flushed at once) and optionally echo them."""
-
-    def __init__(self, path, echo=None):
-        self.path = path
-        self._fh = open(path, "a", encoding="utf-8")
-        self._echo = echo
-
-    def __call__(self, message: str) -> None:
-        stamp = time.strftime("%Y-%m-%d %H:%M:%S")
-        self._fh.write(f"[{stamp}] {message}\n")
-        self._fh.flush()
-        if self._echo is not None:
-            self._echo(message)
-
-    def close(self):
-        if not self._fh.closed:
-            self._fh.close()
-
-
 def progress_console(quiet: bool = False, console=None, force: bool = False):
     """The rich Console that progress draws on, or None for none: ``console`` when given, else
     one on stderr when stderr is a terminal (or ``force``); None when ``quiet``."""
@@ -68,6 +49,15 @@ def progress_console(quiet: bool = False, console=None, force: bool = False):
 
         console = Console(stderr=True)
     return console
+
+
+def format_bytes(b: float) -> str:
+    """A size [bytes] for people: "512 B", "1.5 kB", "3.2 MB", ... (powers of 1000)."""
+    for unit in ("B", "kB", "MB", "GB", "TB"):
+        if b < 1000 or unit == "TB":
+            return f"{b:.0f} {unit}" if unit == "B" else f"{b:.1f} {unit}"
+        b /= 1000.0
+    return ""
 
 
 class Bar:
@@ -159,7 +149,7 @@ class Progress:
             BarColumn(bar_width=28),
             TextColumn("t = {task.fields[t]:.4f} s"),
             TextColumn("{task.fields[rate]:>9} steps/s"),
-            TextColumn("phi = {task.fields[phi]}"),
+            TextColumn("phi core = {task.fields[phi]}"),
             TimeElapsedColumn(),
             TextColumn("ETA"),
             TimeRemainingColumn(),
@@ -177,8 +167,8 @@ class Progress:
         fields = {"t": t, "note": ""}
         if rate is not None:
             fields["rate"] = f"{rate:,.0f}"
-        if phi is not None:
-            fields["phi"] = f"{phi:.4f}"
+        if phi is not None:  # the box-independent packing fraction (model.packing: none above 1)
+            fields["phi"] = f"{phi:.4f}" if math.isfinite(phi) and phi <= 1 else "undefined"
         self._progress.update(self._task, completed=completed, **fields)
 
     def stop(self) -> None:
