@@ -25,7 +25,7 @@ import time
 from ..errors import InputError
 from .directory import check_output_dir, prepare_output_dir, record_code
 from .plan import Plan
-from .progress import Progress
+from ..ui import Progress
 from .runner import Run
 from .user_code import UserCode
 

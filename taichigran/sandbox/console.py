@@ -61,8 +61,9 @@ class Shell(code.InteractiveConsole):
 
     def bind(self) -> None:
         """Refresh the bound names (on the stepping thread)."""
-        from .. import analysis
         import numpy as np
+
+        import taichigran.analysis as analysis
 
         lab = self.lab
         self.locals.update(sb=lab, sim=lab.sim, cfg=lab.settings, state=lab.sim.get_state(), np=np,

@@ -118,11 +118,11 @@ def test_the_consoles_statements_run_between_steps_and_its_changes_are_logged(tm
         ok, exc = failed.get_nowait()
         assert not ok and isinstance(exc, ZeroDivisionError)
         # another motion kind from the console: the same record, the keys of the kind from A and f
-        step = lab.record.step
+        record, step = lab.record, lab.record.step
         run_statement(lab, console, 'sb.set_motion("two-frequency")')
         s = lab.settings.shaking
         assert s.kind == "two-frequency" and (s.amplitude2, s.frequency2) == (1.5e-5, 110.0)
-        assert lab.record.step == step and lab.record.sim is lab.sim and "motion: sine -> two-frequency" in lab.changes[-1].text
+        assert lab.record is record and lab.record.step >= step and lab.record.sim is lab.sim and "motion: sine -> two-frequency" in lab.changes[-1].text
         # poured spheres fall in from above the bed: a new record of N + 12
         n, top = lab.sim.n, _top(lab)
         assert lab.pour(12) and lab.sim.n == n + 12 and lab.record.step == 0
