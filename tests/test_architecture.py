@@ -33,8 +33,8 @@ BELOW = {
     "render": {"errors", "model", "config", "io", "engine", "ui"},
     "benchmark": {"errors", "model", "config", "io", "engine", "ui"},
     "sweep": {"errors", "model", "config", "io", "run", "ui"},
-    # the live sandbox (app/, to be renamed sandbox/): everything but the commands and the sweeps
-    "app": {"errors", "model", "config", "io", "engine", "scripting", "analysis", "run", "render", "ui"},
+    # the live sandbox: everything but the commands and the sweeps
+    "sandbox": {"errors", "model", "config", "io", "engine", "scripting", "analysis", "run", "render", "ui"},
     "sandbox": {"errors", "model", "config", "io", "engine", "scripting", "analysis", "run", "render", "ui"},
     ROOT: {"config", "engine"},
 }

@@ -163,7 +163,7 @@ def run(args) -> int:
 def _contention(args, packing, xmus, threads, console) -> int:
     """``--contention``: the cases of :mod:`taichigran.benchmark.contention` for each friction coefficient."""
     from ..benchmark import contention
-    from ..run.progress import progress_bar
+    from ..ui import progress_bar
 
     if args.arch != "cpu":
         raise InputError(f"--contention measures the CPU schedule: use --arch cpu, got {args.arch!r}")

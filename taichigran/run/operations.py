@@ -125,7 +125,8 @@ def _call_hook(label, func, ctx, params):
 
 class RecordObservable(Operation):
     """A user observable: ``func(ctx, **params)`` (a number or an array of a fixed shape),
-    appended to ``/observables/NAME`` of trajectory.h5 at its trigger's steps."""
+    appended to ``/observables/NAME`` of trajectory.h5 at its trigger's steps; ``latest``: the
+    last value written (None before the first)."""
 
     def __init__(self, name, func, params, unit, trigger, writer=None, label=None):
         self.name = name
@@ -135,6 +136,7 @@ class RecordObservable(Operation):
         self.unit = unit
         self.trigger = trigger
         self.writer = writer
+        self.latest = None
 
     def evaluate(self, ctx) -> np.ndarray:
         """The value now (float64); HookError when it raises, is not numeric or holds NaN."""
@@ -156,6 +158,7 @@ class RecordObservable(Operation):
         if value.shape != shape:
             raise HookError(f"{self.label} returned an array of shape {value.shape} at shaking step {ctx.step}, "
                             f"not the shape {shape} of its first value")
+        self.latest = value
         self.writer.write_user_observable(self.name, ctx.step, ctx.time, value)
 
 
