@@ -44,11 +44,15 @@ class CompactionRegimes(Compute):
         return {"fast": self.fast, "slow": self.slow, "half_width": self.half_width, "min_gain": self.min_gain}
 
     def compute(self, time, phi):
-        """time (T,) [s] increasing; phi (T,) (NaN values skipped)."""
+        """time (T,) [s] increasing; phi (T,) (NaN values skipped). The gain runs from the value
+        at t = 0 (the bed at rest before shaking) where the curve has one, else from its first
+        point: the lift-off of the first periods is no densification."""
         t = as_array("time", time, ndim=1)
         y = as_array("phi", phi, ndim=1)
         if t.shape != y.shape:
             raise InputError(f"time {t.shape} and phi {y.shape} differ in length")
+        at_rest = np.isfinite(y) & (t == 0)
+        start = float(y[at_rest][-1]) if at_rest.any() else None
         ok = np.isfinite(t) & np.isfinite(y) & (t > 0)
         t, y = t[ok], y[ok]
         if len(t) < 3:
@@ -64,7 +68,7 @@ class CompactionRegimes(Compute):
             if np.sum(xm**2) > 0:
                 slope[k] = float(np.sum(xm * (y[sel] - y[sel].mean())) / np.sum(xm**2))
         self._time, self._slope = t, slope
-        self._gain = float(y[-1] - y[0])
+        self._gain = float(y[-1] - (y[0] if start is None else start))
         self._densifies = self._gain >= self.min_gain and np.any(slope > 0)
         self._t12 = self._t23 = None
         if self._densifies:

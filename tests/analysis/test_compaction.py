@@ -96,3 +96,15 @@ def test_the_regimes_use_the_first_definition_that_resolves_the_minimum_gain():
     assert out["resolution"]["core"] > 0.001 and out["resolution"]["bulk"] < 1e-4
     assert "resolving half the minimum gain" in out["choice"]
     assert out["densifies"] is True and out["gain"] == pytest.approx(0.004, abs=5e-4)
+
+
+def test_the_gain_runs_from_the_bed_at_rest_so_a_lift_off_that_recovers_is_no_densification():
+    """A settled bed at 0.62 (t = 0) whose first periods read 0.61 (lifted off by the shaking) and
+    which returns to 0.62 has gained nothing; the same curve with 0.625 at the end has gained 0.005."""
+    t = np.concatenate([[0.0], np.linspace(0.01, 1.0, 100)])
+    recover = np.concatenate([[0.62], 0.62 - 0.01 * np.exp(-t[1:] / 0.05)])
+    flat = CompactionRegimes().compute(t, recover)
+    assert flat.as_dict()["gain"] == pytest.approx(0.0, abs=1e-6) and not flat.densifies
+    assert CompactionRegimes().compute(t[1:], recover[1:]).densifies  # from the lifted first point it would
+    rise = CompactionRegimes().compute(t, recover + 0.005 * t / t[-1])
+    assert rise.as_dict()["gain"] == pytest.approx(0.005, abs=1e-6) and rise.densifies
