@@ -144,11 +144,13 @@ def load_run(path, frame_fallback: bool = True) -> LoadedRun:
         run.diameter = cfg.particles.diameter
     recorded = {d: data.observable(f"packing_fraction_{d}") for d in DEFINITIONS}
     recorded = {d: (s.time, s.value) for d, s in recorded.items() if s is not None}
-    if not recorded and data.has_frames:
+    missing = [d for d in DEFINITIONS if d not in recorded]
+    if missing and data.has_frames:  # a definition the run did not record: from its frames
         fr = data.frames(fields=())
         pf = PackingFraction().compute(fr.position, fr.radius, fr.box)
-        recorded = {d: (fr.time, getattr(pf, d)) for d in DEFINITIONS}
-        run.notes.append("packing fractions computed from the frames (no /observables/packing_fraction_*)")
+        recorded.update({d: (fr.time, getattr(pf, d)) for d in missing})
+        run.notes.append(f"packing fractions ({', '.join(missing)}) computed from the frames "
+                         f"(no /observables/packing_fraction_{missing[0] if len(missing) == 1 else '*'})")
     surfaces = recorded.get("surfaces", (None, None))[1]
     for d, (time, value) in recorded.items():
         t, v = np.asarray(time, float), np.atleast_1d(np.asarray(value, float)).reshape(-1)
