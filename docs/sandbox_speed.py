@@ -4,7 +4,7 @@ display at hand (under Xvfb with Mesa's lavapipe: the software renderer of CI).
     python3 docs/sandbox_speed.py [--sizes 1500,20000] [--frames 30] [--window 1280x800] [--threads 1]
 
 Each size runs ``taichigran sandbox quick`` from a settled bed (``initial.from``: the benchmark's
-settled packing of 1,500 spheres, :func:`taichigran.bench.settled_packing`, as it is, or tiled
+settled packing of 1,500 spheres, :func:`taichigran.benchmark.speed.settled_packing`, as it is, or tiled
 4 x 4 and cut to the lowest 20,000), shaking at once, for ``--frames`` redraws with the steps
 per redraw adapting (drawing a fifth of the wall time), and prints the window's closing line:
 frames per second, steps per second while stepping and overall, and the share of the wall time
@@ -29,7 +29,7 @@ from taichigran.sandbox.window import SUMMARY_SKIP
 
 def bed(n: int, folder: str) -> tuple[str, list]:
     """A LAMMPS data file of a settled bed of n spheres (1,500 or tiled to 20,000) and its box [m]."""
-    from taichigran.bench import settled_packing, tiled
+    from taichigran.benchmark.speed import settled_packing, tiled
     from taichigran.config import Config
     from taichigran.io.lammps.data import write_data
 
