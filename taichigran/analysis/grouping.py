@@ -67,7 +67,7 @@ class RunParameters:
             text = f"A = {a:.2g} m, Gamma = {g:.2f}" + ("" if mu is None else f", xmu = {mu:g}")
         if self.dense_start:
             phi0 = self.start_packing_fraction
-            text += f", from phi = {phi0:.3f}" if (phi0 and not tex) else (rf", from $\phi$ = {phi0:.3f}" if phi0 else ", dense start")
+            text += f", from phi = {phi0:.3f}" if (phi0 and not tex) else (rf", from $\phi$ = {phi0:.3f}" if phi0 else ", from a saved state")
         return text
 
 
