@@ -20,8 +20,8 @@ panel, highlighted, its trajectory traced; click the background to let go), left
 right-click to remove the spheres within the panel's radius of the sphere under the cursor.
 
 Between redraws the window steps the Lab for a while: with ``steps_per_frame`` 0, the steps of
-a redraw take four times as long as drawing it, so that drawing stays within a fifth of the wall
-time while shaking (and at least 1/30 s); the console's statements run between the two
+a redraw take five times as long as the rest of the redraw, so that drawing stays within about
+a fifth of the wall time while shaking (and at least 1/30 s); the console's statements run between the two
 (:meth:`Lab.drain <taichigran.sandbox.lab.Lab.drain>`). Drawing is kept cheap: only the spheres
 that may be seen are drawn (:func:`taichigran.sandbox.view.front_layer`), and the plots' axes
 are drawn again only when their limits change.
@@ -60,6 +60,10 @@ VIDEO_FPS = 10.0
 #: the closing line's speeds leave out the first redraws while shaking (the kernels compile at
 #: the first steps, and the steps per redraw adapt)
 SUMMARY_SKIP = 3
+#: the steps between two redraws take this many times the rest of the last redraw (drawing,
+#: events, the state's copy; at least 1/30 s): five, so that drawing keeps within a fifth of the
+#: wall time also when the steps fall short of their target
+STEP_TO_DRAW = 5.0
 
 
 def has_display() -> bool:
@@ -154,6 +158,8 @@ class SandboxWindow:
         self.frames = 0
         self.step_time = 0.0
         self.draw_time = 0.0
+        #: the last redraw's wall time [s] besides its steps (drawing, events, the state's copy)
+        self.other_time = 0.0
         self.rate = 0.0
         self.fps = 0.0
         self._frame_steps = 0
@@ -356,7 +362,7 @@ class SandboxWindow:
     def advance(self) -> None:
         """One redraw's steps; with adaptive steps, the next redraw's count (drawing a fifth of the time)."""
         t0 = time.perf_counter()
-        target = max(1 / 30, 4.0 * self.draw_time)
+        target = max(1 / 30, STEP_TO_DRAW * max(self.draw_time, self.other_time))
         done = self.lab.advance(self.steps, deadline=None if self.fixed_steps else t0 + 2.0 * target)
         if done == 0:
             self.paused = True
@@ -576,6 +582,7 @@ class SandboxWindow:
                     self.window.show()
                     now = time.perf_counter()
                     self.draw_time = now - t_draw
+                    self.other_time = max(now - t_frame - self.step_time, 0.0)
                     self.fps = 1.0 / max(now - t_frame, 1e-9)
                     self.frames += 1
                     if lab.phase == "shaking" and not self.paused and self._frame_steps:
