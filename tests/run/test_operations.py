@@ -43,6 +43,9 @@ class FakeWriter:
     def last_user_observable_step(self, name):
         return self._last_user.get(name)
 
+    def user_observable_shape(self, name):
+        return ()  # the scalar observables of these tests
+
     def write_user_observable(self, name, step, time, value):
         self.user.append((name, step, time, value))
         self._last_user[name] = step

@@ -25,14 +25,14 @@ def lammps_shuffled_run(folder, monkeypatch, policy) -> dict:
 
     rng = np.random.default_rng(2)
     n = 60
-    radius = rng.uniform(6.3e-5, 7.7e-5, n)
+    radius = rng.uniform(6.3e-5, 7.7e-5, n)  # d = 140 um +- 10 %: particles.polydispersity = 0.1
     side = np.arange(4) * 2e-4 + 1e-4
     grid = np.stack(np.meshgrid(side, side, side, indexing="ij"), axis=-1).reshape(-1, 3)
     position = grid[rng.permutation(len(grid))[:n]] + rng.uniform(-1e-5, 1e-5, (n, 3))  # ids random in space
     state = dict(position=position, velocity=rng.normal(0, 0.2, (n, 3)), angular_velocity=rng.normal(0, 1000.0, (n, 3)),
                  radius=radius, mass=1600.0 * 4.0 / 3.0 * math.pi * radius**3)
     cfg = Config().replace({
-        "particles.count": n, "box.size": [L, L, L], "run.dt": 1e-6, "run.threads": 1, "shaking.duration": 2e-3,
+        "particles.count": n, "particles.polydispersity": 0.1, "box.size": [L, L, L], "run.dt": 1e-6, "run.threads": 1, "shaking.duration": 2e-3,
         "output.frame_interval": 5e-4, "output.observable_interval": 5e-4, "output.msd_waiting_times": [0.0],
         "output.msd_per_particle_lags": [5e-4], "output.analyze": False, "contact.xmu": 0.1,
     })
