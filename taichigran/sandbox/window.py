@@ -371,7 +371,7 @@ class SandboxWindow:
         self.rate = done / max(elapsed, 1e-9)
         self._frame_steps = done if self.lab.phase == "shaking" else 0
         if not self.fixed_steps and done:
-            factor = min(max(target / max(elapsed, 1e-9), 0.5), 2.0)
+            factor = min(max(target / max(elapsed, 1e-9), 0.5), 10.0)  # up quickly from the first redraws' 20 steps
             self.steps = int(min(max(done * factor, 1), 5_000_000))
 
     # ---- drawing --------------------------------------------------------------------------------
