@@ -20,7 +20,7 @@ import pytest
 from taichigran.cli import main
 from taichigran.io.h5md.writer import RESERVE_SUFFIX
 
-from support.run_cases import h5_tree
+from support.hdf5 import h5_tree
 
 PRESET = """
 [particles]

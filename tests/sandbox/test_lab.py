@@ -15,7 +15,7 @@ from taichigran.io.run_files import check_run_directory
 from taichigran.run.runner import Run
 from taichigran.sandbox.lab import TAP_KIND, Lab
 
-from support.run_cases import h5_tree
+from support.hdf5 import h5_tree
 
 TINY = {"particles.count": 60, "box.size": [8e-4, 8e-4, 8e-4], "run.dt": 1e-6, "run.threads": 1,
         "shaking.duration": 3e-3, "settle.max_time": 0.2, "output.frame_interval": 5e-4,

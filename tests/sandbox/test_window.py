@@ -16,7 +16,7 @@ import time
 import numpy as np
 import pytest
 
-from support.run_cases import h5_tree
+from support.hdf5 import h5_tree
 
 TINY = ["--set", "particles.count=60", "--set", "box.size=[0.0008, 0.0008, 0.0008]", "--set", "run.threads=1",
         "--set", "shaking.duration=0.02", "--set", "output.frame_interval=0.0005",
